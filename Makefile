@@ -1,0 +1,35 @@
+# unifs: `make install`, `make test`, `make run`, `make sweep NAME=smoke`
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+NAME ?= smoke
+EXP ?= unifs
+
+.PHONY: install test run sweep clean-venv
+
+install: $(STAMP)
+
+# torch first (the CPU build on local disk here; on a GPU machine install your CUDA torch==2.13.0
+# into .venv before `make install` and it is kept), then robosuite without its mink pin, then unifs.
+$(STAMP): pyproject.toml Makefile scripts/ensure-osmesa.sh
+	bash scripts/ensure-osmesa.sh
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q torch==2.13.0
+	$(PY) -m pip install -q --no-deps robosuite==1.5.2
+	$(PY) -m pip install -q -e '.[test]'
+	touch $(STAMP)
+
+test: install
+	$(PY) -m pytest tests
+
+# The main job on the CPU default: train experiments/$(EXP).yaml, then evaluate it.
+run: install
+	$(PY) -m unifs.run experiments/$(EXP).yaml
+
+sweep: install
+	$(PY) -m unifs.sweep sweeps/$(NAME).yaml
+
+clean-venv:
+	rm -rf $(VENV)

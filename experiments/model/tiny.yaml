@@ -1,0 +1,36 @@
+# The CPU default: the paper's shape (two towers -> projector -> LLM -> expert, K=5 groups)
+# at small widths and depths. Group g runs every schedule.intervals[g] steps.
+model:
+  name: tiny
+  image_size: 64
+  dinov2:
+    enabled: true
+    hidden_size: 64
+    num_layers: 4
+    num_heads: 4
+    intermediate_size: 128
+    patch_size: 8
+    layer_groups: [0, 0, 1, 2]
+  siglip:
+    enabled: true
+    hidden_size: 64
+    num_layers: 4
+    num_heads: 4
+    intermediate_size: 128
+    patch_size: 8
+    layer_groups: [0, 0, 1, 2]
+  llm:
+    hidden_size: 128
+    num_layers: 4
+    num_heads: 4
+    num_kv_heads: 2
+    intermediate_size: 256
+    vocab_size: 512
+    max_text_tokens: 32
+    layer_groups: [2, 3, 4, 4]
+  expert:
+    num_heads: 4
+    intermediate_size: 256
+  latents: [vision.1, vision.2, vision.3, llm.0, llm.1, llm.2, llm.3]
+  num_action_queries: 8
+  chunk_size: 8

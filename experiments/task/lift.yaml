@@ -1,0 +1,3 @@
+task:
+  name: lift
+  horizon: 150

@@ -1,0 +1,3 @@
+task:
+  name: stack
+  horizon: 250

@@ -1,0 +1,10 @@
+# Full UniFS: fast-to-slow architecture + latent vector inversion + multi-level supervision,
+# trained with intervals [1, 2, 4, 8, 16], tiny model on Lift (the CPU default).
+defaults:
+  - model: tiny
+  - task: lift
+  - schedule: ratio_16x
+components:
+  fsa: true
+  lvi: true
+  mls: true

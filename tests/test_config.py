@@ -1,0 +1,241 @@
+"""The spec system: composition rules, overrides, typed validation, error paths, training hash."""
+from __future__ import annotations
+
+import dataclasses
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from unifs.config import SpecError, dump_spec, load_spec, training_diff, training_hash
+from unifs.config.fields import field_doc
+from unifs.config.load import explain_spec, load_with_provenance
+from unifs.config.schema import Spec
+
+ROOT = Path(__file__).resolve().parents[1]
+UNIFS = ROOT / "experiments" / "unifs.yaml"
+
+
+def write(path: Path, data: dict | str) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(data if isinstance(data, str) else yaml.safe_dump(data))
+    return path
+
+
+@pytest.fixture
+def exp(tmp_path: Path) -> Path:
+    """A small experiments/ tree of its own: two model choices, two train choices."""
+    write(tmp_path / "model" / "tiny.yaml", (ROOT / "experiments/model/tiny.yaml").read_text())
+    write(tmp_path / "model" / "wide.yaml", {"model": {"llm": {"hidden_size": 256}, "latents": ["llm.0", "llm.3"]}})
+    write(tmp_path / "train" / "short.yaml", {"train": {"steps": 10, "lr": 0.1}})
+    write(tmp_path / "train" / "long.yaml", {"train": {"steps": 999}})
+    return tmp_path
+
+
+# -- composition ------------------------------------------------------------------------------
+
+def test_defaults_merge_in_order_then_own_keys_on_top(exp):
+    spec_file = write(exp / "e.yaml", {
+        "defaults": [{"model": "tiny"}, {"model": "wide"}, {"train": "short"}],
+        "train": {"lr": 0.5},
+    })
+    spec = load_spec(spec_file)
+    assert spec.model.llm.hidden_size == 256  # wide merged after tiny
+    assert spec.model.llm.num_layers == 4  # deep merge kept tiny's other keys
+    assert spec.model.latents == ["llm.0", "llm.3"]  # lists replace
+    assert spec.train.steps == 10 and spec.train.lr == 0.5  # own keys on top
+
+
+def test_group_override_switches_and_adds_entries(exp):
+    spec_file = write(exp / "e.yaml", {"defaults": [{"model": "tiny"}, {"train": "short"}]})
+    assert load_spec(spec_file, ["train=long"]).train.steps == 999
+    assert load_spec(spec_file, ["train=long"]).train.lr == Spec().train.lr  # short no longer merged
+    plain = write(exp / "plain.yaml", {"defaults": [{"model": "tiny"}]})
+    assert load_spec(plain, ["train=short"]).train.steps == 10
+
+
+def test_package_schedules_are_available_everywhere(exp):
+    spec_file = write(exp / "e.yaml", {"defaults": [{"model": "tiny"}]})
+    assert load_spec(spec_file, ["schedule=ratio_128x"]).schedule.intervals == [1, 8, 32, 64, 128]
+
+
+def test_named_schedules_are_nested_and_span_1x_to_128x():
+    for path in sorted((ROOT / "experiments/schedule").glob("ratio_*.yaml")):
+        spec = load_spec(UNIFS, [f"schedule={path.stem}"])
+        n = spec.schedule.intervals
+        assert f"ratio_{n[-1] // n[0]}x" == path.stem == spec.schedule.name
+    assert load_spec(UNIFS).schedule.intervals == [1, 2, 4, 8, 16]
+    assert load_spec(UNIFS, ["schedule=ratio_1x"]).schedule.intervals == [1, 1, 1, 1, 1]
+
+
+# -- overrides --------------------------------------------------------------------------------
+
+def test_key_overrides_are_parsed_as_yaml():
+    spec = load_spec(UNIFS, ["train.steps=7", "train.lr=1e-5", "train.debug=true",
+                             "model.latents=[llm.0]", "run.dir=/tmp/x y", "task.instruction="])
+    assert spec.train.steps == 7 and spec.train.lr == 1e-5 and spec.train.debug is True
+    assert spec.model.latents == ["llm.0"] and spec.run.dir == "/tmp/x y" and spec.task.instruction == ""
+
+
+def test_plus_adds_a_key_the_spec_does_not_set(exp):
+    spec_file = write(exp / "e.yaml", {"defaults": [{"model": "tiny"}], "train": {"lr": 0.2}})
+    assert load_spec(spec_file, ["+train.steps=3"]).train.steps == 3
+    with pytest.raises(SpecError, match=r"already sets 'train.lr'.*write train.lr=0.3"):
+        load_spec(spec_file, ["+train.lr=0.3"])
+
+
+def test_later_override_wins():
+    assert load_spec(UNIFS, ["train.steps=1", "train.steps=2"]).train.steps == 2
+
+
+def test_eval_schedule_name_fills_intervals_and_explicit_intervals_win():
+    spec = load_spec(UNIFS, ["eval.schedule=ratio_32x"])
+    assert spec.eval.intervals == [1, 4, 8, 16, 32] and spec.inference_intervals() == [1, 4, 8, 16, 32]
+    spec = load_spec(UNIFS, ["eval.schedule=ratio_32x", "eval.intervals=[1,1,2,2,4]"])
+    assert spec.eval.intervals == [1, 1, 2, 2, 4] and spec.eval.schedule == "custom"
+    assert load_spec(UNIFS).inference_intervals() == [1, 2, 4, 8, 16]
+    assert load_spec(ROOT / "experiments/baseline.yaml").inference_intervals() == [1] * 5
+
+
+def test_overriding_schedule_intervals_relabels_it():
+    assert load_spec(UNIFS, ["schedule.intervals=[1,2,4,8,32]"]).schedule.name == "custom"
+
+
+# -- error paths ------------------------------------------------------------------------------
+
+def test_unknown_key_from_file_names_file_and_suggests(exp):
+    spec_file = write(exp / "e.yaml", {"defaults": [{"model": "tiny"}], "train": {"setps": 3}})
+    with pytest.raises(SpecError, match=r"e\.yaml.*unknown key 'train.setps'; did you mean 'train.steps'"):
+        load_spec(spec_file)
+
+
+def test_unknown_key_in_group_file_names_group_file(exp):
+    write(exp / "train" / "bad.yaml", {"train": {"lrr": 1.0}})
+    spec_file = write(exp / "e.yaml", {"defaults": [{"model": "tiny"}, {"train": "bad"}]})
+    with pytest.raises(SpecError, match=r"train/bad\.yaml.*'train.lrr'; did you mean 'train.lr'"):
+        load_spec(spec_file)
+
+
+def test_unknown_key_from_override():
+    with pytest.raises(SpecError, match=r"override trainn.steps=5: unknown key 'trainn'; did you mean 'train'"):
+        load_spec(UNIFS, ["trainn.steps=5"])
+    with pytest.raises(SpecError, match=r"'model.llm.hiden_size'; did you mean 'model.llm.hidden_size'"):
+        load_spec(UNIFS, ["model.llm.hiden_size=3"])
+
+
+def test_wrong_type_names_expected_type():
+    with pytest.raises(SpecError, match=r"override train.steps=abc: train.steps='abc': expected int, got str"):
+        load_spec(UNIFS, ["train.steps=abc"])
+    with pytest.raises(SpecError, match=r"expected bool"):
+        load_spec(UNIFS, ["components.fsa=1"])
+    with pytest.raises(SpecError, match=r"schedule.intervals.1='x': expected int"):
+        load_spec(UNIFS, ["schedule.intervals=[1,x,4,8,16]"])
+    with pytest.raises(SpecError, match=r"'train' is not a group .*write train.FIELD=value"):
+        load_spec(UNIFS, ["train=fast"])
+    with pytest.raises(SpecError, match=r"model.llm=5: expected LLMConfig, got int"):
+        load_spec(UNIFS, ["model.llm=5"])
+    with pytest.raises(SpecError, match=r"'model.llm.hidden_size' is a value, not a section"):
+        load_spec(UNIFS, ["model.llm.hidden_size.x=5"])
+
+
+def test_schedule_not_nested_or_wrong_length_is_refused_with_reason():
+    with pytest.raises(SpecError, match=r"override schedule.intervals=.*not nested: 3 does not divide 4"):
+        load_spec(UNIFS, ["schedule.intervals=[1,3,4,8,16]"])
+    with pytest.raises(SpecError, match=r"has 4 entries but the model has 5 groups"):
+        load_spec(UNIFS, ["schedule.intervals=[1,2,4,8]"])
+    with pytest.raises(SpecError, match=r"not nested"):
+        load_spec(UNIFS, ["eval.intervals=[1,2,3,6,12]"])
+    with pytest.raises(SpecError, match=r"must be >= 1"):
+        load_spec(UNIFS, ["schedule.intervals=[0,2,4,8,16]"])
+
+
+def test_bad_files_and_choices(exp):
+    with pytest.raises(SpecError, match=r"nope\.yaml: no such spec file"):
+        load_spec(exp / "nope.yaml")
+    bad = write(exp / "bad.yaml", "train: {steps: [1,\n")
+    with pytest.raises(SpecError, match=r"bad\.yaml: invalid YAML"):
+        load_spec(bad)
+    with pytest.raises(SpecError, match=r"must be a mapping"):
+        load_spec(write(exp / "list.yaml", "- 1\n- 2\n"))
+    with pytest.raises(SpecError, match=r"defaults\[0\] must be one 'group: choice'"):
+        load_spec(write(exp / "d.yaml", {"defaults": ["model"]}))
+    with pytest.raises(SpecError, match=r"no choice 'huge' in group 'model'; choices are: .*tiny"):
+        load_spec(write(exp / "c.yaml", {"defaults": [{"model": "huge"}]}))
+    with pytest.raises(SpecError, match=r"unknown group 'modle'"):
+        load_spec(write(exp / "g.yaml", {"defaults": [{"modle": "tiny"}]}))
+    with pytest.raises(SpecError, match=r"'foo' is not a group"):
+        load_spec(UNIFS, ["foo=bar"])
+    with pytest.raises(SpecError, match=r"expected key=value"):
+        load_spec(UNIFS, ["train.steps"])
+    with pytest.raises(SpecError, match=r"no such schedule; choices are: .*ratio_16x"):
+        load_spec(UNIFS, ["eval.schedule=ratio_3x"])
+    with pytest.raises(SpecError, match=r"expected one of cosine, constant"):
+        load_spec(UNIFS, ["train.lr_schedule=linear"])
+
+
+@pytest.mark.parametrize("args, rc, out, err", [
+    (["schedule=ratio_128x"], 0, "intervals: [1, 8, 32, 64, 128]", ""),
+    (["trainn.steps=5"], 2, "", "did you mean 'train'"),
+    (["schedule.intervals=[1,3,4,8,16]"], 2, "", "not nested"),
+    (["--explain", "train.steps=5"], 0, "set by: override train.steps=5", ""),
+])
+def test_cli(args, rc, out, err):
+    proc = subprocess.run([sys.executable, "-m", "unifs.config", str(UNIFS), *args],
+                          capture_output=True, text=True, cwd=ROOT)
+    assert proc.returncode == rc, proc.stderr
+    assert out in proc.stdout and err in proc.stderr
+    assert "Traceback" not in proc.stderr
+
+
+# -- schema, saving, hashing ------------------------------------------------------------------
+
+def test_every_field_has_a_one_line_doc():
+    def walk(obj, prefix=""):
+        for f in dataclasses.fields(obj):
+            doc = field_doc(f)
+            assert doc and "\n" not in doc, f"{prefix}{f.name} needs a one-line doc"
+            value = getattr(obj, f.name)
+            if dataclasses.is_dataclass(value):
+                walk(value, prefix + f.name + ".")
+    walk(Spec())
+
+
+def test_explain_names_the_file_of_each_value():
+    spec, prov, _ = load_with_provenance(UNIFS, ["train.steps=5"])
+    text = explain_spec(spec, prov)
+    assert "model.llm.hidden_size = 128\n    set by: experiments/model/tiny.yaml" in text
+    assert "components.fsa = True\n    set by: experiments/unifs.yaml" in text
+    assert "train.lr = 0.0003\n    set by: schema default" in text
+
+
+def test_resolved_spec_round_trips_with_same_hash(tmp_path):
+    spec = load_spec(UNIFS, ["train.steps=5", "eval.schedule=ratio_64x"])
+    run = tmp_path / "run"
+    write(run / "config.yaml", dump_spec(spec))
+    again = load_spec(run)
+    assert again == dataclasses.replace(spec, run=dataclasses.replace(spec.run, name=spec.run.name))
+    assert training_hash(again) == training_hash(spec)
+    assert load_spec(run, ["eval.schedule=ratio_8x"]).eval.intervals == [1, 1, 2, 4, 8]
+
+
+def test_training_hash_ignores_eval_run_and_labels_but_not_training_fields():
+    base = training_hash(load_spec(UNIFS))
+    for ov in ["eval.episodes=3", "eval.schedule=ratio_128x", "run.dir=/tmp/elsewhere", "train.device=cpu",
+               "train.log_every=1", "collect.workers=2", "eval.exec_horizon=4"]:
+        assert training_hash(load_spec(UNIFS, [ov])) == base, ov
+    for ov in ["train.steps=1", "components.mls=false", "schedule=ratio_32x", "model.llm.hidden_size=64",
+               "task=stack", "data.samples_per_traj=8", "train.seed=1"]:
+        assert training_hash(load_spec(UNIFS, [ov])) != base, ov
+    assert training_hash(load_spec(UNIFS)) == base  # stable across loads
+    diff = training_diff(load_spec(UNIFS), load_spec(UNIFS, ["train.steps=1", "eval.episodes=2"]))
+    assert diff == ["train.steps: 3000 -> 1"]
+
+
+def test_shipped_experiments_compose():
+    unifs, baseline = load_spec(UNIFS), load_spec(ROOT / "experiments/baseline.yaml")
+    assert (unifs.components.fsa, unifs.components.lvi, unifs.components.mls) == (True, True, True)
+    assert (baseline.components.fsa, baseline.components.lvi, baseline.components.mls) == (False, False, False)
+    assert load_spec(UNIFS, ["model=paper"]).model.llm.num_layers == 24
+    assert load_spec("unifs").run.name == "unifs"  # bare name found in experiments/

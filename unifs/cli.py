@@ -1,0 +1,33 @@
+"""Shared command-line plumbing: `EXPERIMENT [overrides...]`, and bad input exits 2 without a traceback."""
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Callable, Sequence
+
+from unifs.config import SpecError
+
+
+def spec_parser(prog: str, description: str, target: str = "EXPERIMENT") -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog=prog,
+        description=description,
+        epilog="overrides: a.b=value (YAML value), +a.b=value (add a key the spec does not set), "
+        "group=choice (switch a defaults entry, e.g. schedule=ratio_32x)",
+    )
+    parser.add_argument(target.lower(), metavar=target, help="spec file (experiments/*.yaml) or run directory")
+    parser.add_argument("overrides", nargs="*", help="key=value overrides")
+    return parser  # parse with parser.parse_intermixed_args(argv): flags may follow overrides
+
+
+def run_main(main: Callable[[Sequence[str] | None], int | None], argv: Sequence[str] | None = None) -> None:
+    """Run a command; a SpecError (bad input) prints its message and exits with status 2."""
+    try:
+        code = main(argv)
+    except SpecError as err:
+        print(f"error: {err}", file=sys.stderr)
+        sys.exit(2)
+    except BrokenPipeError:  # output piped into `head` and closed: not an error of ours
+        sys.stderr.close()
+        sys.exit(0)
+    sys.exit(code or 0)

@@ -1,0 +1,148 @@
+"""Compose a spec file: `defaults:` group files in order, then the file's own keys, then overrides.
+
+Mappings merge deeply; any other value (lists included) replaces. Every leaf remembers which
+file or override set it (`Provenance`), so errors and `--explain` can name the source.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from .errors import SpecError
+
+PACKAGE_EXPERIMENTS = Path(__file__).resolve().parents[2] / "experiments"
+Key = tuple[str, ...]
+
+
+@dataclass
+class Provenance:
+    """Which source set each leaf, and in which order (later wins)."""
+
+    sources: dict[Key, tuple[str, int]] = field(default_factory=dict)
+    counter: int = 0
+
+    def record(self, key: Key, source: str) -> None:
+        self.counter += 1
+        for k in [k for k in self.sources if k[: len(key)] == key]:
+            del self.sources[k]  # a replaced subtree forgets where its old leaves came from
+        self.sources[key] = (source, self.counter)
+
+    def source_of(self, key: Key) -> str:
+        """The source of `key`, or of the first leaf below it, or of its closest parent."""
+        if key in self.sources:
+            return self.sources[key][0]
+        below = [s for k, s in self.sources.items() if k[: len(key)] == key]
+        if below:
+            return min(below, key=lambda s: s[1])[0]
+        for n in range(len(key) - 1, 0, -1):
+            if key[:n] in self.sources:
+                return self.sources[key[:n]][0]
+        return "schema default"
+
+    def order_of(self, key: Key) -> int:
+        return self.sources.get(key, ("", 0))[1]
+
+
+def display(path: Path) -> str:
+    """A path relative to the working directory when it lies below it."""
+    try:
+        return str(path.resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path)
+
+
+def load_yaml(path: Path) -> dict[str, Any]:
+    if not path.is_file():
+        raise SpecError(f"{display(path)}: no such spec file")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as err:
+        raise SpecError(f"{display(path)}: invalid YAML: {err}") from None
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise SpecError(f"{display(path)}: a spec must be a mapping of sections, got {type(data).__name__}")
+    return data
+
+
+def merge(base: dict, over: dict, prov: Provenance, source: str, prefix: Key = ()) -> None:
+    """Deep-merge `over` into `base` in place, recording `source` for every leaf it sets."""
+    for k, v in over.items():
+        if not isinstance(k, str):
+            raise SpecError(f"{source}: key {k!r} at {'.'.join(prefix) or 'top level'} must be a string")
+        key = prefix + (k,)
+        if isinstance(v, dict) and isinstance(base.get(k), dict):
+            merge(base[k], v, prov, source, key)
+        elif isinstance(v, dict):
+            base[k] = {}
+            prov.record(key, source)
+            merge(base[k], v, prov, source, key)
+        else:
+            base[k] = v
+            prov.record(key, source)
+
+
+def group_dirs(spec_dir: Path) -> list[Path]:
+    """Where `group/choice.yaml` files are looked up: beside the spec, then the package's experiments/."""
+    dirs = [spec_dir]
+    if PACKAGE_EXPERIMENTS.is_dir() and PACKAGE_EXPERIMENTS.resolve() != spec_dir.resolve():
+        dirs.append(PACKAGE_EXPERIMENTS)
+    return dirs
+
+
+def available_choices(group: str, spec_dir: Path) -> list[str]:
+    return sorted({p.stem for d in group_dirs(spec_dir) for p in (d / group).glob("*.yaml")})
+
+
+def available_groups(spec_dir: Path) -> list[str]:
+    return sorted({p.name for d in group_dirs(spec_dir) for p in d.iterdir() if p.is_dir() and any(p.glob("*.yaml"))})
+
+
+def group_file(group: str, choice: Any, spec_dir: Path, where: str) -> Path:
+    if not isinstance(choice, str) or not choice:
+        raise SpecError(f"{where}: choice for group '{group}' must be a name, got {choice!r}")
+    for d in group_dirs(spec_dir):
+        path = d / group / f"{choice}.yaml"
+        if path.is_file():
+            return path
+    if not available_choices(group, spec_dir):
+        raise SpecError(f"{where}: unknown group '{group}'; groups are: {', '.join(available_groups(spec_dir))}")
+    raise SpecError(
+        f"{where}: no choice '{choice}' in group '{group}'; choices are: {', '.join(available_choices(group, spec_dir))}"
+    )
+
+
+def read_defaults(data: dict, path: Path) -> list[tuple[str, str]]:
+    entries = data.pop("defaults", []) or []
+    if not isinstance(entries, list):
+        raise SpecError(f"{display(path)}: 'defaults' must be a list of 'group: choice' entries")
+    out = []
+    for i, entry in enumerate(entries):
+        if not (isinstance(entry, dict) and len(entry) == 1):
+            raise SpecError(f"{display(path)}: defaults[{i}] must be one 'group: choice' mapping, got {entry!r}")
+        (group, choice), = entry.items()
+        out.append((group, choice))
+    return out
+
+
+def compose(path: Path, group_overrides: dict[str, str]) -> tuple[dict, Provenance]:
+    """The composed (unvalidated) tree of a spec file, with group choices switched or added."""
+    data = load_yaml(path)
+    defaults = read_defaults(data, path)
+    chosen = dict(defaults)
+    for group, choice in group_overrides.items():
+        chosen[group] = choice  # switch an entry in place, or append a new one
+    tree: dict = {}
+    prov = Provenance()
+    for group, choice in chosen.items():
+        where = f"override {group}={choice}" if group in group_overrides else f"{display(path)}: defaults"
+        gpath = group_file(group, choice, path.parent, where)
+        gdata = load_yaml(gpath)
+        if "defaults" in gdata:
+            raise SpecError(f"{display(gpath)}: group files cannot have their own 'defaults'")
+        merge(tree, gdata, prov, display(gpath))
+    merge(tree, data, prov, display(path))
+    return tree, prov

@@ -1,0 +1,31 @@
+"""`knob()`: a dataclass field with a default, a one-line doc and a training flag.
+
+Every field of the schema is declared through `knob` so that the doc is data (shown by
+`python -m unifs.config --explain`) and the training hash knows which fields define training.
+"""
+from __future__ import annotations
+
+import copy
+import dataclasses
+from typing import Any
+
+
+def knob(default: Any, doc: str, *, training: bool = True) -> Any:
+    """A schema field. `training=False` marks fields that do not change what is trained."""
+    meta = {"doc": doc, "training": training}
+    if isinstance(default, (list, dict)) or dataclasses.is_dataclass(default):
+        return dataclasses.field(default_factory=lambda: copy.deepcopy(default), metadata=meta)
+    return dataclasses.field(default=default, metadata=meta)
+
+
+def section(cls: type, doc: str, *, training: bool = True) -> Any:
+    """A nested section (another schema dataclass) with its defaults."""
+    return dataclasses.field(default_factory=cls, metadata={"doc": doc, "training": training})
+
+
+def field_doc(f: dataclasses.Field) -> str:
+    return f.metadata.get("doc", "")
+
+
+def is_training_field(f: dataclasses.Field) -> bool:
+    return bool(f.metadata.get("training", True))

@@ -1,0 +1,101 @@
+"""Schema of the `model` section: vision towers, LLM, action expert, latent vectors."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from .errors import SpecError
+from .fields import knob, section
+
+
+@dataclass
+class TowerConfig:
+    """One vision tower (DINOv2 or SigLIP architecture from transformers)."""
+
+    enabled: bool = knob(True, "use this tower; at least one tower must be enabled")
+    hidden_size: int = knob(64, "width of the tower")
+    num_layers: int = knob(4, "number of transformer layers")
+    num_heads: int = knob(4, "attention heads per layer")
+    intermediate_size: int = knob(128, "MLP width")
+    patch_size: int = knob(8, "patch size in pixels (image_size must be a multiple)")
+    layer_groups: list[int] = knob([0, 0, 1, 2], "frequency group of each layer (len = num_layers, non-decreasing)")
+    pretrained_dir: str = knob("", "local directory to load weights from (from_pretrained); empty = random init")
+
+
+@dataclass
+class LLMConfig:
+    """The language model (Qwen2 architecture from transformers)."""
+
+    hidden_size: int = knob(64, "model width")
+    num_layers: int = knob(4, "number of decoder layers")
+    num_heads: int = knob(4, "query heads")
+    num_kv_heads: int = knob(2, "key/value heads (grouped-query attention)")
+    intermediate_size: int = knob(128, "MLP width")
+    rope_theta: float = knob(1.0e6, "RoPE base")
+    vocab_size: int = knob(512, "vocabulary size of the built-in byte tokenizer (ignored with pretrained_dir)")
+    max_text_tokens: int = knob(32, "instruction tokens kept (padded/truncated)")
+    layer_groups: list[int] = knob([2, 3, 4, 4], "frequency group of each layer (len = num_layers, non-decreasing)")
+    pretrained_dir: str = knob("", "local Qwen2 checkpoint directory (weights and tokenizer); empty = random init")
+
+
+@dataclass
+class ExpertConfig:
+    """The bridge-attention action expert."""
+
+    num_heads: int = knob(4, "attention heads per expert block (width = llm.hidden_size)")
+    intermediate_size: int = knob(128, "MLP width of an expert block")
+
+
+@dataclass
+class ModelConfig:
+    """The whole policy."""
+
+    name: str = knob("tiny", "label of this model configuration")
+    image_size: int = knob(64, "square image side the vision towers consume, in pixels")
+    dinov2: TowerConfig = section(TowerConfig, "DINOv2-architecture tower")
+    siglip: TowerConfig = section(TowerConfig, "SigLIP-architecture tower")
+    llm: LLMConfig = section(LLMConfig, "Qwen2-architecture LLM")
+    expert: ExpertConfig = section(ExpertConfig, "action expert")
+    latents: list[str] = knob(
+        ["vision.1", "vision.2", "vision.3", "llm.0", "llm.1", "llm.2", "llm.3"],
+        "latent vectors read by the expert, shallow to deep: 'vision.L' or 'llm.L' (one expert block each)",
+    )
+    num_action_queries: int = knob(8, "learned ActionQuery tokens appended to the LLM input")
+    chunk_size: int = knob(8, "actions predicted per chunk (T)")
+    action_dim: int = knob(7, "action dimension (D)")
+    proprio_dim: int = knob(8, "proprioception dimension")
+    dropout: float = knob(0.0, "dropout in the action expert")
+
+    def towers(self) -> dict[str, TowerConfig]:
+        return {n: t for n, t in (("dinov2", self.dinov2), ("siglip", self.siglip)) if t.enabled}
+
+    def num_groups(self) -> int:
+        groups = [g for t in self.towers().values() for g in t.layer_groups] + list(self.llm.layer_groups)
+        return max(groups) + 1
+
+    def validate(self, path: str = "model") -> None:
+        towers = self.towers()
+        if not towers:
+            raise SpecError(f"{path}: at least one of dinov2.enabled / siglip.enabled must be true")
+        depths = {t.num_layers for t in towers.values()}
+        modules = {f"{path}.{n}": t for n, t in towers.items()}
+        modules[f"{path}.llm"] = self.llm
+        for name, m in modules.items():
+            lg = m.layer_groups
+            if len(lg) != m.num_layers:
+                raise SpecError(f"{name}.layer_groups has {len(lg)} entries but num_layers is {m.num_layers}")
+            if any(b < a for a, b in zip(lg, lg[1:])) or min(lg) < 0:
+                raise SpecError(f"{name}.layer_groups must be non-negative and non-decreasing (deeper is slower), got {lg}")
+        for n, t in towers.items():
+            if self.image_size % t.patch_size:
+                raise SpecError(f"{path}.image_size={self.image_size} is not a multiple of {path}.{n}.patch_size={t.patch_size}")
+        vision_depth = min(depths)
+        for i, lat in enumerate(self.latents):
+            src, _, layer = lat.partition(".")
+            limit = {"vision": vision_depth, "llm": self.llm.num_layers}.get(src)
+            if limit is None or not layer.isdigit() or not 0 <= int(layer) < limit:
+                raise SpecError(
+                    f"{path}.latents[{i}]={lat!r}: expected 'vision.L' (0 <= L < {vision_depth}) "
+                    f"or 'llm.L' (0 <= L < {self.llm.num_layers})"
+                )
+        if not self.latents:
+            raise SpecError(f"{path}.latents is empty: the expert needs at least one latent vector")

@@ -1,0 +1,135 @@
+"""The experiment spec: one typed dataclass per top-level section.
+
+Every field has a default and a one-line doc (`knob`). Fields declared with `training=False`
+do not enter the training hash: changing them reuses an already trained run.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from .errors import SpecError
+from .fields import knob, section
+from .model_schema import ModelConfig
+from .task_schema import CollectConfig, DataConfig, TaskConfig
+
+
+@dataclass
+class ScheduleConfig:
+    """Update intervals of the K frequency groups, fastest first (training schedule)."""
+
+    name: str = knob("ratio_16x", "label of the schedule", training=False)
+    intervals: list[int] = knob([1, 2, 4, 8, 16], "update interval of each group; each divides the next")
+
+
+@dataclass
+class ComponentsConfig:
+    """The three UniFS components (paper Table 3 rows)."""
+
+    fsa: bool = knob(True, "fast-to-slow architecture: cache slow groups; off = every interval 1, no FFR")
+    lvi: bool = knob(True, "latent vector inversion: deepest latents feed the first expert blocks")
+    mls: bool = knob(True, "multi-level supervision: loss on every expert group, averaged")
+
+
+@dataclass
+class TrainConfig:
+    """Optimisation."""
+
+    steps: int = knob(3000, "optimizer steps")
+    trajectories_per_batch: int = knob(4, "trajectories per global batch (batch = this x data.samples_per_traj)")
+    lr: float = knob(3.0e-4, "peak learning rate (AdamW)")
+    lr_schedule: str = knob("cosine", "cosine (warm-up then cosine to lr_min) | constant")
+    lr_min: float = knob(1.0e-5, "final learning rate of the cosine schedule")
+    warmup_steps: int = knob(100, "linear warm-up steps")
+    weight_decay: float = knob(0.01, "AdamW weight decay")
+    grad_clip: float = knob(1.0, "max global gradient norm; 0 = off")
+    seed: int = knob(0, "seed of python, numpy and torch")
+    device: str = knob("auto", "auto | cpu | cuda", training=False)
+    gpus: int = knob(1, "processes for torchrun (the global batch stays the same)", training=False)
+    debug: bool = knob(False, "smoke mode: a few steps on tiny data")
+    log_every: int = knob(25, "steps between log rows", training=False)
+    checkpoint_every: int = knob(250, "steps between checkpoints", training=False)
+
+
+@dataclass
+class EvalConfig:
+    """Closed-loop evaluation (never part of the training hash)."""
+
+    episodes: int = knob(50, "episodes", training=False)
+    seed: int = knob(1000, "episode i uses seed + i, identical for every spec", training=False)
+    exec_horizon: int = knob(8, "env steps each chunk is executed open-loop", training=False)
+    max_steps: int = knob(0, "env steps per episode; 0 = task.horizon", training=False)
+    schedule: str = knob("", "named inference schedule (experiments/schedule/NAME.yaml); empty = training schedule", training=False)
+    intervals: list[int] = knob([], "inference intervals; filled from `schedule`, or set directly", training=False)
+    workers: int = knob(1, "parallel worker processes, one env each", training=False)
+    videos: int = knob(0, "mp4 videos of the first N episodes", training=False)
+    label: str = knob("", "eval output folder name; empty = derived from schedule and exec_horizon", training=False)
+
+
+@dataclass
+class RunConfig:
+    """Where results go (never part of the training hash)."""
+
+    dir: str = knob("", "run directory; empty = runs/<name>-<training hash>", training=False)
+    name: str = knob("", "run name; empty = the experiment file's stem", training=False)
+
+
+@dataclass
+class Spec:
+    """A complete, resolved experiment."""
+
+    model: ModelConfig = section(ModelConfig, "the policy")
+    task: TaskConfig = section(TaskConfig, "the simulated task")
+    schedule: ScheduleConfig = section(ScheduleConfig, "training schedule of group intervals")
+    components: ComponentsConfig = section(ComponentsConfig, "FSA / LVI / MLS switches")
+    data: DataConfig = section(DataConfig, "demonstrations and sampler")
+    collect: CollectConfig = section(CollectConfig, "demo collection")
+    train: TrainConfig = section(TrainConfig, "optimisation")
+    eval: EvalConfig = section(EvalConfig, "evaluation", training=False)
+    run: RunConfig = section(RunConfig, "output location", training=False)
+
+    def validate(self) -> None:
+        self.model.validate("model")
+        check_intervals(self.schedule.intervals, "schedule.intervals", self.model.num_groups())
+        if self.eval.intervals:
+            check_intervals(self.eval.intervals, "eval.intervals", self.model.num_groups())
+        choices = {"lr_schedule": ("cosine", "constant"), "device": ("auto", "cpu", "cuda")}
+        for key, valid in choices.items():
+            if getattr(self.train, key) not in valid:
+                raise SpecError(f"train.{key}={getattr(self.train, key)!r}: expected one of {', '.join(valid)}", f"train.{key}")
+        if self.task.render_quality not in ("fast", "full"):
+            raise SpecError(f"task.render_quality={self.task.render_quality!r}: expected fast or full", "task.render_quality")
+        positive = {"train.steps": self.train.steps, "train.trajectories_per_batch": self.train.trajectories_per_batch,
+                    "data.samples_per_traj": self.data.samples_per_traj, "data.window": self.data.window,
+                    "eval.exec_horizon": self.eval.exec_horizon, "model.chunk_size": self.model.chunk_size}
+        for key, value in positive.items():
+            if value < 1:
+                raise SpecError(f"{key}={value}: must be >= 1", key)
+        if self.eval.exec_horizon > self.model.chunk_size:
+            raise SpecError(f"eval.exec_horizon={self.eval.exec_horizon} exceeds model.chunk_size={self.model.chunk_size}", "eval.exec_horizon")
+
+    def inference_intervals(self) -> list[int]:
+        """Intervals the inference engine uses: eval's if set, else training's (all 1 without FSA)."""
+        if not self.components.fsa:
+            return [1] * self.model.num_groups()
+        return list(self.eval.intervals or self.schedule.intervals)
+
+    def training_intervals(self) -> list[int]:
+        """Intervals FFR uses in training: all 1 without FSA."""
+        if not self.components.fsa:
+            return [1] * self.model.num_groups()
+        return list(self.schedule.intervals)
+
+
+def check_intervals(intervals: list[int], key: str, num_groups: int) -> None:
+    """Intervals must be positive, nested (each divides the next) and one per model group."""
+    if len(intervals) != num_groups:
+        raise SpecError(f"{key}={intervals} has {len(intervals)} entries but the model has {num_groups} groups", key)
+    if any(n < 1 for n in intervals):
+        raise SpecError(f"{key}={intervals}: intervals must be >= 1", key)
+    for a, b in zip(intervals, intervals[1:]):
+        if b % a:
+            raise SpecError(
+                f"{key}={intervals} is not nested: {a} does not divide {b} "
+                "(each interval must divide the next, so every fresh group reads fresh input)",
+                key,
+            )

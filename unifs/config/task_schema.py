@@ -1,0 +1,40 @@
+"""Schema of the task side: `task` (env), `data` (demonstrations, sampler), `collect`."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from .fields import knob
+
+
+@dataclass
+class TaskConfig:
+    """The simulated task."""
+
+    name: str = knob("lift", "task id: lift | stack | swap (memory task)")
+    instruction: str = knob("", "language instruction; empty = the task's own")
+    cameras: list[str] = knob(["agentview", "robot0_eye_in_hand"], "robosuite camera names, third-person first")
+    camera_size: int = knob(64, "rendered image side in pixels (stored in demos)")
+    render_quality: str = knob("fast", "fast (reflections and shadows off) | full")
+    control_freq: int = knob(20, "controller frequency in Hz")
+    horizon: int = knob(200, "max env steps of an episode")
+
+
+@dataclass
+class DataConfig:
+    """Demonstrations and the temporal batch sampler (paper Algorithm 1)."""
+
+    path: str = knob("", "HDF5 file of demos; empty = data/<task.name>.hdf5")
+    num_demos: int = knob(0, "demos to use; 0 = all in the file")
+    window: int = knob(128, "W_max: temporal window in env steps")
+    samples_per_traj: int = knob(16, "K': sorted samples drawn per trajectory window")
+
+
+@dataclass
+class CollectConfig:
+    """Scripted-expert demonstration collection."""
+
+    episodes: int = knob(100, "successful demos to collect")
+    out: str = knob("", "output HDF5; empty = data.path")
+    noise: float = knob(0.05, "std of Gaussian noise on executed translation (labels stay clean)")
+    seed: int = knob(0, "seed of the first episode (episode i uses seed + i)")
+    workers: int = knob(1, "parallel worker processes", training=False)
