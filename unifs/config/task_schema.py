@@ -23,10 +23,12 @@ class TaskConfig:
 class DataConfig:
     """Demonstrations and the temporal batch sampler (paper Algorithm 1)."""
 
-    path: str = knob("", "HDF5 file of demos; empty = data/<task.name>.hdf5")
-    num_demos: int = knob(0, "demos to use; 0 = all in the file")
+    path: str = knob("", "HDF5 file of demos; empty = collect.out, else data/<task.name>.hdf5")
+    num_demos: int = knob(0, "demos to use (the first N); 0 = all in the file")
     window: int = knob(128, "W_max: temporal window in env steps")
     samples_per_traj: int = knob(16, "K': sorted samples drawn per trajectory window")
+    cache_images_mb: int = knob(1024, "hold all images in memory when they take at most this many MiB; 0 = never",
+                                training=False)
 
 
 @dataclass
@@ -34,7 +36,8 @@ class CollectConfig:
     """Scripted-expert demonstration collection."""
 
     episodes: int = knob(100, "successful demos to collect")
-    out: str = knob("", "output HDF5; empty = data.path")
+    out: str = knob("", "output HDF5; empty = data.path, else data/<task.name>.hdf5")
     noise: float = knob(0.05, "std of Gaussian noise on executed translation (labels stay clean)")
-    seed: int = knob(0, "seed of the first episode (episode i uses seed + i)")
-    workers: int = knob(1, "parallel worker processes", training=False)
+    seed: int = knob(0, "seed of the first attempt (attempt i uses seed + i; keep clear of eval.seed)")
+    workers: int = knob(1, "parallel worker processes, one env each", training=False)
+    max_attempts: int = knob(0, "give up after this many attempts; 0 = 2 x episodes + 10", training=False)

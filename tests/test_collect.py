@@ -1,0 +1,106 @@
+"""`python -m unifs.collect`: real (short) collections, resume, workers, the CLI's errors."""
+from __future__ import annotations
+
+import json
+
+import h5py
+import numpy as np
+import pytest
+
+import unifs.collect as collect_mod
+from unifs.cli import run_main
+from unifs.config import SpecError, load_spec
+from unifs.data import build_loader, check_matches, ensure_dataset, load_normalizer
+
+FAST = ["task=lift", "task.camera_size=24", "task.horizon=120", "collect.episodes=2"]
+
+
+def spec_for(out, *extra):
+    return load_spec("unifs", [*FAST, f"collect.out={out}", *extra])
+
+
+def test_collect_writes_layout_and_loads(tmp_path, capsys):
+    out = tmp_path / "lift.hdf5"
+    assert collect_mod.main([*FAST, f"collect.out={out}"]) == 0
+    assert out.is_file() and not (tmp_path / "lift.hdf5.partial").exists()
+    with h5py.File(out) as f:
+        data = f["data"]
+        assert json.loads(data.attrs["problem_info"])["language_instruction"] == "lift the red cube"
+        assert data.attrs["env_name"] == "Lift" and json.loads(data.attrs["env_args"])["env_name"] == "Lift"
+        assert list(data.keys()) == ["demo_0", "demo_1"]
+        demo = data["demo_0"]
+        T = demo.attrs["num_samples"]
+        assert demo["actions"].shape == (T, 7)
+        for key, shape in {"agentview_rgb": (24, 24, 3), "eye_in_hand_rgb": (24, 24, 3), "ee_pos": (3,),
+                           "ee_ori": (3,), "gripper_states": (2,), "joint_states": (7,)}.items():
+            assert demo["obs"][key].shape == (T, *shape), key
+        assert demo["obs/agentview_rgb"].dtype == np.uint8
+        assert data.attrs["total"] == sum(data[d].attrs["num_samples"] for d in data)
+    spec = spec_for(out, "data.samples_per_traj=4", "train.trajectories_per_batch=2")
+    check_matches(out, spec)
+    batch = build_loader(spec, out).next_batch()
+    assert batch["images"].shape == (2, 4, 2, 24, 24, 3) and batch["actions"].shape == (2, 4, 8, 7)
+    assert np.abs(batch["actions"]).max() <= 1
+    assert load_normalizer(out).mask.tolist() == [True] * 6 + [False]
+    collect_mod.main([*FAST, f"collect.out={out}"])  # same settings: nothing to do
+    assert "up to date" in capsys.readouterr().out
+    with pytest.raises(SpecError, match="other settings \\(noise\\)"):
+        collect_mod.collect(spec_for(out, "collect.noise=0.1"))
+    with pytest.raises(SpecError, match="collected with other settings \\(noise: file 0.05, spec 0.1\\)"):
+        check_matches(out, spec_for(out, "collect.noise=0.1"))
+    with pytest.raises(SpecError, match="images are 24x24 but task.camera_size=64"):
+        check_matches(out, load_spec("unifs", ["task=lift", f"data.path={out}"]))
+
+
+def test_resume_and_workers_give_the_same_demos(tmp_path, monkeypatch):
+    spec = spec_for(tmp_path / "a.hdf5")
+    ran: list[int] = []
+    real = collect_mod.run_attempt
+
+    def counting(env, spec, partial, i):
+        ran.append(i)
+        return real(env, spec, partial, i)
+
+    # an interrupted run: attempt 0 finished, then the process died
+    partial = collect_mod.Partial(tmp_path / "a.hdf5", collect_mod.fingerprint(spec))
+    env = collect_mod.make_env(spec.task)
+    assert real(env, spec, partial, 0)
+    env.close()
+    monkeypatch.setattr(collect_mod, "run_attempt", counting)
+    ensure_dataset(spec)  # data.path empty: collect.out is the dataset
+    assert ran == [1], "the finished attempt is reused, not rerun"
+    collect_mod.Partial(tmp_path / "b.hdf5", collect_mod.fingerprint(spec))
+    with pytest.raises(SpecError, match="unfinished collection with other settings \\(seed\\)"):
+        collect_mod.Partial(tmp_path / "b.hdf5", {**collect_mod.fingerprint(spec), "seed": 3})
+    monkeypatch.setattr(collect_mod, "run_attempt", real)
+    two = spec_for(tmp_path / "w2.hdf5", "collect.workers=2")
+    collect_mod.collect(two)
+    with h5py.File(tmp_path / "a.hdf5") as a, h5py.File(tmp_path / "w2.hdf5") as b:
+        for d in ("demo_0", "demo_1"):
+            np.testing.assert_array_equal(a[f"data/{d}/actions"][()], b[f"data/{d}/actions"][()])
+            np.testing.assert_array_equal(a[f"data/{d}/obs/agentview_rgb"][()], b[f"data/{d}/obs/agentview_rgb"][()])
+
+
+@pytest.mark.parametrize("args,message", [
+    (["task=juggle"], "no choice 'juggle' in group 'task'"),
+    (["task.name=juggle"], "unknown task"),
+    (["task=lift", "task.cameras=[agentview,wristcam]", "collect.episodes=1"], "no camera 'wristcam'"),
+    (["task=lift", "collect.episodes=0"], "collect.episodes=0"),
+])
+def test_cli_bad_input_exits_2(tmp_path, capsys, args, message):
+    with pytest.raises(SystemExit) as exc:
+        run_main(collect_mod.main, [*args, f"collect.out={tmp_path / 'x.hdf5'}"])
+    assert exc.value.code == 2
+    assert message in capsys.readouterr().err
+
+
+def test_failing_expert_stops_with_exit_1(tmp_path, capsys):
+    out = tmp_path / "x.hdf5"
+    args = ["task=lift", "task.horizon=3", "task.camera_size=16", "collect.episodes=1", "collect.max_attempts=2",
+            f"collect.out={out}"]
+    with pytest.raises(SystemExit) as exc:
+        run_main(collect_mod.main, args)
+    assert exc.value.code == 1
+    assert "only 0 of 1 episodes succeeded in 2 attempts" in capsys.readouterr().err
+    assert not out.exists() and sorted(p.name for p in (tmp_path / "x.hdf5.partial").iterdir()) == [
+        "attempt_000000.failed", "attempt_000001.failed", "collect.json"]

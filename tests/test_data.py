@@ -1,0 +1,229 @@
+"""HDF5 layout, LIBERO files, normalisation, the temporal batch sampler and loader (no simulator)."""
+from __future__ import annotations
+
+import json
+
+import h5py
+import numpy as np
+import pytest
+
+from unifs.config import SpecError
+from unifs.data import (ActionNormalizer, DemoDataset, TemporalBatchLoader, TemporalBatchSampler, load_normalizer,
+                        obs_key, temporal_indices)
+from unifs.data.layout import UPRIGHT, write_episode
+from unifs.data.sampler import sample_window
+from unifs.envs.rollout import Episode
+
+CAMS = ["agentview", "robot0_eye_in_hand"]
+
+
+def fake_episode(T: int, seed: int = 0, size: int = 8) -> Episode:
+    rng = np.random.default_rng(seed)
+    obs = {cam: rng.integers(0, 255, (T, size, size, 3), dtype=np.uint8) for cam in CAMS}
+    obs.update(ee_pos=rng.normal(size=(T, 3)), ee_ori=rng.normal(size=(T, 3)),
+               gripper_states=rng.normal(size=(T, 2)), joint_states=rng.normal(size=(T, 7)))
+    actions = np.clip(rng.normal(0, 0.5, (T, 7)), -1, 1)
+    actions[:, 6] = np.sign(actions[:, 6])
+    return Episode(seed=seed, success=True, steps=T, actions=actions, obs=obs, states=rng.normal(size=(T, 20)),
+                   rewards=np.zeros(T))
+
+
+def write_unifs(path, lengths) -> list[Episode]:
+    eps = [fake_episode(T, i) for i, T in enumerate(lengths)]
+    with h5py.File(path, "w") as f:
+        data = f.create_group("data")
+        for i, ep in enumerate(eps):
+            write_episode(data.create_group(f"demo_{i}"), ep, CAMS)
+        data.attrs["problem_info"] = json.dumps({"language_instruction": "lift the red cube"})
+        data.attrs["macros_image_convention"] = UPRIGHT
+    return eps
+
+
+def write_libero(path, lengths, size=16) -> list[dict]:
+    """A file in LIBERO's exact layout (scripts/create_dataset.py): attrs, keys, dtypes, bottom-up images."""
+    rng = np.random.default_rng(1)
+    demos = []
+    with h5py.File(path, "w") as f:
+        data = f.create_group("data")
+        data.attrs.update(env_name="Libero_Tabletop_Manipulation", bddl_file_name="x.bddl", tag="libero-v1",
+                          macros_image_convention="opengl", num_demos=len(lengths), total=sum(lengths),
+                          env_args=json.dumps({"type": 1, "env_name": "Libero_Tabletop_Manipulation", "env_kwargs": {}}),
+                          problem_info=json.dumps({"problem_name": "libero_tabletop_manipulation",
+                                                   "domain_name": "robosuite",
+                                                   "language_instruction": "pick up the black bowl"}))
+        for i, T in enumerate(lengths):
+            g = data.create_group(f"demo_{i}")
+            d = {"img": rng.integers(0, 255, (T, size, size, 3), dtype=np.uint8),
+                 "ee_pos": rng.normal(size=(T, 3)), "ee_ori": rng.normal(size=(T, 3)),
+                 "gripper": rng.normal(size=(T, 2)), "actions": rng.uniform(-1, 1, (T, 7))}
+            g.attrs.update(num_samples=T, model_file="<mujoco/>", init_state=rng.normal(size=92))
+            for k in ("states", "robot_states"):
+                g.create_dataset(k, data=rng.normal(size=(T, 92 if k == "states" else 9)))
+            g.create_dataset("actions", data=d["actions"])
+            g.create_dataset("rewards", data=np.zeros(T, np.uint8))
+            g.create_dataset("dones", data=np.zeros(T, np.uint8))
+            obs = g.create_group("obs")
+            obs.create_dataset("agentview_rgb", data=d["img"][:, ::-1])  # stored as MuJoCo renders (bottom-up)
+            obs.create_dataset("eye_in_hand_rgb", data=d["img"][:, ::-1])
+            obs.create_dataset("ee_pos", data=d["ee_pos"])
+            obs.create_dataset("ee_ori", data=d["ee_ori"])
+            obs.create_dataset("ee_states", data=np.concatenate([d["ee_pos"], d["ee_ori"]], 1))
+            obs.create_dataset("gripper_states", data=d["gripper"])
+            obs.create_dataset("joint_states", data=rng.normal(size=(T, 7)))
+            demos.append(d)
+    return demos
+
+
+def test_obs_keys():
+    assert obs_key("agentview") == "agentview_rgb"
+    assert obs_key("robot0_eye_in_hand") == "eye_in_hand_rgb"
+
+
+def test_layout_round_trip(tmp_path):
+    path = tmp_path / "demos.hdf5"
+    eps = write_unifs(path, [12, 5])
+    ds = DemoDataset(path, CAMS)
+    assert len(ds) == 2 and ds.lengths == [12, 5] and ds.instruction == "lift the red cube"
+    steps = np.array([0, 3, 3, 11])
+    imgs = ds.images(0, steps)
+    assert imgs.shape == (4, 2, 8, 8, 3) and imgs.dtype == np.uint8
+    np.testing.assert_array_equal(imgs[:, 1], eps[0].obs["robot0_eye_in_hand"][steps])
+    proprio = np.concatenate([eps[1].obs[k] for k in ("ee_pos", "ee_ori", "gripper_states")], 1).astype(np.float32)
+    np.testing.assert_array_equal(ds.proprio(1, np.arange(5)), proprio)
+    with h5py.File(path) as f:
+        assert f["data/demo_1"].attrs["num_samples"] == 5
+        assert f["data/demo_1/obs/ee_states"].shape == (5, 6)
+        assert f["data/demo_1/dones"][-1] == 1
+
+
+def test_libero_file_loads(tmp_path):
+    path = tmp_path / "libero.hdf5"
+    demos = write_libero(path, [20, 9, 14])
+    ds = DemoDataset(path, CAMS, num_demos=2)
+    assert len(ds) == 2 and ds.instruction == "pick up the black bowl"
+    np.testing.assert_array_equal(ds.images(1, np.array([2, 4]))[:, 0], demos[1]["img"][[2, 4]])  # flipped upright
+    np.testing.assert_allclose(ds.proprio(0, np.arange(20))[:, 3:6], demos[0]["ee_ori"], rtol=1e-6)
+    norm = load_normalizer(path)  # no stored stats: computed from the actions
+    assert norm.q01.shape == (7,) and not norm.mask[6]
+
+
+def test_image_cache_matches_lazy_reads(tmp_path):
+    path = tmp_path / "demos.hdf5"
+    write_unifs(path, [10, 7])
+    lazy, cached = DemoDataset(path, CAMS), DemoDataset(path, CAMS, cache_images_mb=1)
+    assert cached._cache is not None and lazy._cache is None
+    steps = np.array([1, 1, 6])
+    np.testing.assert_array_equal(lazy.images(1, steps), cached.images(1, steps))
+
+
+def test_bad_files(tmp_path):
+    with pytest.raises(SpecError, match="missing.hdf5: no such demo file"):
+        DemoDataset(tmp_path / "missing.hdf5", CAMS)
+    junk = tmp_path / "junk.hdf5"
+    junk.write_text("not hdf5")
+    with pytest.raises(SpecError, match="junk.hdf5: not a readable HDF5"):
+        DemoDataset(junk, CAMS)
+    empty = tmp_path / "empty.hdf5"
+    with h5py.File(empty, "w") as f:
+        f.create_group("stuff")
+    with pytest.raises(SpecError, match="no 'data' group"):
+        DemoDataset(empty, CAMS)
+    path = tmp_path / "demos.hdf5"
+    write_unifs(path, [4])
+    with pytest.raises(SpecError, match="no 'obs/frontview_rgb'.*agentview_rgb"):
+        DemoDataset(path, ["frontview"])
+    with pytest.raises(SpecError, match="only 1 demos"):
+        DemoDataset(path, CAMS, num_demos=3)
+    with h5py.File(path, "a") as f:
+        del f["data"].attrs["problem_info"]
+    with pytest.raises(SpecError, match="language_instruction"):
+        DemoDataset(path, CAMS)
+
+
+def test_normalizer():
+    rng = np.random.default_rng(0)
+    acts = rng.uniform(-0.5, 0.8, (1000, 7))
+    acts[:, 3:6] = 0.0  # a constant dimension
+    acts[:, 6] = rng.choice([-1.0, 1.0], 1000)
+    norm = ActionNormalizer.fit(acts)
+    out = norm.normalize(acts)
+    assert out.min() >= -1 and out.max() <= 1
+    np.testing.assert_array_equal(out[:, 6], acts[:, 6])  # gripper as is
+    np.testing.assert_array_equal(out[:, 3:6], 0)
+    np.testing.assert_allclose(norm.normalize(norm.q01)[:3], -1, atol=1e-6)
+    np.testing.assert_allclose(norm.normalize(norm.q99)[:3], 1, atol=1e-6)
+    inside = acts[(out[:, :3].__abs__() < 1).all(1)]
+    np.testing.assert_allclose(norm.unnormalize(norm.normalize(inside))[:, [0, 1, 2, 6]], inside[:, [0, 1, 2, 6]],
+                               atol=1e-5)
+
+
+def test_normalizer_json(tmp_path):
+    norm = ActionNormalizer.fit(np.random.default_rng(0).normal(size=(50, 7)))
+    norm.save(tmp_path / "stats.json")
+    back = ActionNormalizer.load(tmp_path / "stats.json")
+    np.testing.assert_array_equal(back.q99, norm.q99)
+    (tmp_path / "bad.json").write_text('{"q01": [1]}')
+    with pytest.raises(SpecError, match="bad.json"):
+        ActionNormalizer.load(tmp_path / "bad.json")
+
+
+def test_sampler_sorted_inside_one_window():
+    rng = np.random.default_rng(0)
+    for _ in range(300):
+        T = int(rng.integers(16, 300))
+        idx = temporal_indices(rng, T, window=128, samples=16)
+        assert len(idx) == 16 and len(set(idx)) == 16
+        assert np.all(np.diff(idx) > 0) and idx[0] >= 0 and idx[-1] < T
+        assert idx[-1] - idx[0] < min(T, 128)
+
+
+def test_sampler_pads_short_trajectories():
+    idx = temporal_indices(np.random.default_rng(0), 5, window=128, samples=16)
+    np.testing.assert_array_equal(idx, [0, 1, 2, 3, 4] + [4] * 11)
+    idx = temporal_indices(np.random.default_rng(0), 50, window=6, samples=8)  # window shorter than K'
+    assert len(idx) == 8 and np.all(np.diff(idx) >= 0) and idx[-1] == idx[-2] == idx[-3]
+    assert len(set(idx)) == 6 and idx[-1] - idx[0] == 5
+
+
+def test_every_window_start_reachable():
+    rng = np.random.default_rng(0)
+    starts = [sample_window(rng, 40, 16)[0] for _ in range(3000)]
+    assert set(starts) == set(range(25))
+    assert sample_window(rng, 10, 16) == (0, 10)
+
+
+def test_sampler_seeded_and_resumable():
+    a = TemporalBatchSampler([30, 8, 200, 64], window=32, samples_per_traj=8, trajectories_per_batch=3, seed=5)
+    b = TemporalBatchSampler([30, 8, 200, 64], window=32, samples_per_traj=8, trajectories_per_batch=3, seed=5)
+    for _ in range(3):
+        ta, sa = a.sample()
+        tb, sb = b.sample()
+        np.testing.assert_array_equal(sa, sb)
+        assert len(set(ta)) == 3
+    state = a.state_dict()
+    expected = [a.sample() for _ in range(2)]
+    c = TemporalBatchSampler([30, 8, 200, 64], window=32, samples_per_traj=8, trajectories_per_batch=3, seed=99)
+    c.load_state_dict(json.loads(json.dumps(state)))  # the state survives JSON (checkpoints)
+    for (te, se), (tc, sc) in zip(expected, [c.sample() for _ in range(2)]):
+        np.testing.assert_array_equal(te, tc)
+        np.testing.assert_array_equal(se, sc)
+    assert c.batches == 5
+
+
+def test_loader_batch_and_chunks(tmp_path):
+    path = tmp_path / "demos.hdf5"
+    eps = write_unifs(path, [20, 6, 11])
+    ds = DemoDataset(path, CAMS)
+    norm = ActionNormalizer.fit(np.concatenate([e.actions for e in eps]))
+    sampler = TemporalBatchSampler(ds.lengths, window=16, samples_per_traj=8, trajectories_per_batch=2, seed=0)
+    batch = TemporalBatchLoader(ds, sampler, norm, chunk_size=8).next_batch()
+    assert batch["images"].shape == (2, 8, 2, 8, 8, 3) and batch["images"].dtype == np.uint8
+    assert batch["proprio"].shape == (2, 8, 8) and batch["proprio"].dtype == np.float32
+    assert batch["actions"].shape == (2, 8, 8, 7) and batch["actions"].dtype == np.float32
+    assert batch["indices"].shape == (2, 8) and batch["instruction"] == ["lift the red cube"] * 2
+    d, t = int(batch["demos"][0]), int(batch["indices"][0, 0])
+    np.testing.assert_allclose(batch["actions"][0, 0, 0], norm.normalize(eps[d].actions[t]), atol=1e-6)
+    chunk = ds.chunks(1, np.array([3, 5]), 8)  # T = 6: clamped at the last action
+    np.testing.assert_array_equal(chunk[0, :3], eps[1].actions[3:6].astype(np.float32))
+    np.testing.assert_array_equal(chunk[0, 3:], np.repeat(eps[1].actions[5:6].astype(np.float32), 5, 0))
+    np.testing.assert_array_equal(chunk[1], np.repeat(eps[1].actions[5:6].astype(np.float32), 8, 0))

@@ -1,0 +1,142 @@
+"""Real robosuite episodes: experts succeed, episodes are deterministic, observations are right."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from unifs.config import SpecError
+from unifs.config.task_schema import TaskConfig
+from unifs.envs import make_env, make_expert
+from unifs.envs.gl import choose_gl
+from unifs.envs.rollout import expert_episode
+
+HORIZON = {"lift": 150, "stack": 250, "swap": 400}
+_ENVS: dict = {}
+
+
+def env_for(task: str):
+    """One env per task for the whole module (making one takes seconds)."""
+    if task not in _ENVS:
+        _ENVS[task] = make_env(TaskConfig(name=task, horizon=HORIZON[task], camera_size=32))
+    return _ENVS[task]
+
+
+@pytest.fixture(scope="module", autouse=True)
+def close_envs():
+    yield
+    for env in _ENVS.values():
+        env.close()
+    _ENVS.clear()
+
+
+@pytest.mark.parametrize("task,seeds", [("lift", [0, 1, 2]), ("stack", [0, 1]), ("swap", [0, 1])])
+def test_expert_succeeds(task, seeds):
+    env = env_for(task)
+    for seed in seeds:
+        ep = expert_episode(env, seed, noise=0.05, record=False)
+        assert ep.success, f"{task} expert failed on seed {seed} after {ep.steps} steps"
+
+
+def test_same_seed_same_episode():
+    env = env_for("lift")
+    a = expert_episode(env, 7, noise=0.05, record=False)
+    expert_episode(env, 8, noise=0.05, record=False)  # something else in between
+    b = expert_episode(env, 7, noise=0.05, record=False)
+    assert a.steps == b.steps
+    np.testing.assert_array_equal(a.actions, b.actions)
+    c = expert_episode(env, 8, noise=0.05, record=False)
+    assert c.steps != a.steps or not np.array_equal(c.actions, a.actions)
+
+
+def test_swap_start_is_random_and_scene_deterministic():
+    env = env_for("swap")
+    starts = {}
+    for seed in range(12):
+        env.reset(seed, render=False)
+        starts[seed] = (env.raw.start_zone, env.raw.start_slot, env.raw.cube_pos(0).round(6).tolist())
+    assert {s[0] for s in starts.values()} == {(0, 1), (1, 0)}, "which cube starts in which zone must vary"
+    env.reset(3, render=False)
+    assert (env.raw.start_zone, env.raw.start_slot, env.raw.cube_pos(0).round(6).tolist()) == starts[3]
+
+
+def test_observation_format():
+    env = env_for("lift")
+    obs = env.reset(0)
+    for cam in ("agentview", "robot0_eye_in_hand"):
+        assert obs[cam].shape == (32, 32, 3) and obs[cam].dtype == np.uint8
+    assert obs["proprio"].shape == (8,) and obs["proprio"].dtype == np.float32
+    np.testing.assert_allclose(obs["proprio"][:3], obs["ee_pos"], atol=1e-6)
+    np.testing.assert_allclose(obs["proprio"][6:], obs["gripper_states"], atol=1e-6)
+    assert obs["joint_states"].shape == (7,)
+    # upright agentview: the (white) table fills the bottom rows, the robot and backdrop the top
+    img = obs["agentview"].astype(float)
+    assert img[-6:].mean() > img[:6].mean() + 30
+    out, reward, done, info = env.step(np.zeros(7), render=False)
+    assert out is None and not done and info["t"] == 1
+    out, *_ = env.step(np.zeros(7), render=True)
+    assert out["agentview"].shape == (32, 32, 3)
+    with pytest.raises(ValueError, match="shape"):
+        env.step(np.zeros(6))
+
+
+def test_render_quality_switch():
+    env = env_for("lift")
+    env.cfg.render_quality = "full"
+    full = env.reset(0)["agentview"]
+    env.cfg.render_quality = "fast"
+    fast = env.reset(0)["agentview"]
+    assert not np.array_equal(full, fast)  # reflections and shadows change pixels
+
+
+def test_unknown_task_and_camera():
+    with pytest.raises(SpecError, match="unknown task.*lift, stack, swap"):
+        make_env(TaskConfig(name="juggle"))
+    env = env_for("lift")
+    env.cfg.cameras = ["agentview", "wristcam"]
+    try:
+        with pytest.raises(SpecError, match="no camera 'wristcam'.*robot0_eye_in_hand"):
+            env.check_cameras()
+    finally:
+        env.cfg.cameras = ["agentview", "robot0_eye_in_hand"]
+
+
+def test_gl_choice(monkeypatch):
+    monkeypatch.setenv("MUJOCO_GL", "glx")
+    assert choose_gl() == "glx"  # a user's choice is kept
+    monkeypatch.delenv("MUJOCO_GL")
+    monkeypatch.delenv("PYOPENGL_PLATFORM", raising=False)
+    monkeypatch.setattr("unifs.envs.gl.has_nvidia_gpu", lambda: False)
+    with pytest.warns(UserWarning, match="too late"):  # mujoco is imported in this process already
+        assert choose_gl() == "osmesa"
+    monkeypatch.delenv("MUJOCO_GL")
+    monkeypatch.setattr("unifs.envs.gl.has_nvidia_gpu", lambda: True)
+    with pytest.warns(UserWarning):
+        assert choose_gl() == "egl"
+
+
+def scene_at_the_wait(env, seed):
+    """Run the swap expert to the moment both cubes sit in zone 1 and the arm is home again."""
+    env.reset(seed, render=False)
+    home = env.state()["ee_pos"].copy()
+    expert = make_expert(env)
+    for _ in range(250):
+        env.step(expert.act(), render=False)
+        in_zone1 = [env.raw.zone_of(env.raw.cube_pos(i)) for i in range(2)] == [1, 1]
+        if in_zone1 and np.linalg.norm(env.state()["ee_pos"] - home) < 0.01:
+            next_cube = env.raw.start_zone.index(1)  # the cube that was in zone 1 from the start moves next
+            return env.raw.cube_pos(0)[:2], env.raw.cube_pos(1)[:2], next_cube
+    raise AssertionError(f"seed {seed}: the expert never reached the ambiguous moment")
+
+
+def test_swap_needs_memory():
+    """Two episodes whose scenes at the wait are alike (each colour in the same slot, within 3 cm)
+    but whose correct next cube differs: the observation alone does not decide the action."""
+    env = env_for("swap")
+    seen = []
+    for seed in range(8):
+        red, green, nxt = scene_at_the_wait(env, seed)
+        for red2, green2, nxt2 in seen:
+            if nxt != nxt2 and np.abs(red - red2).max() < 0.03 and np.abs(green - green2).max() < 0.03:
+                return
+        seen.append((red, green, nxt))
+    raise AssertionError("no pair of alike scenes with different next cubes in seeds 0-7")

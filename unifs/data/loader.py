@@ -1,0 +1,62 @@
+"""Temporal batches from a DemoDataset: images, proprio, normalised action chunks, instruction.
+
+    batch = loader.next_batch()
+    batch["images"]      uint8   (B, K', n_cams, H, W, 3)
+    batch["proprio"]     float32 (B, K', 8)
+    batch["actions"]     float32 (B, K', chunk, 7), normalised
+    batch["instruction"] list[str] (B)
+    batch["indices"]     int64   (B, K') step of each sample;  batch["demos"] int64 (B,)
+"""
+from __future__ import annotations
+
+from typing import Any, Iterator
+
+import numpy as np
+
+from .dataset import DemoDataset
+from .normalize import ActionNormalizer
+from .sampler import TemporalBatchSampler
+
+
+class TemporalBatchLoader:
+    def __init__(self, dataset: DemoDataset, sampler: TemporalBatchSampler, normalizer: ActionNormalizer,
+                 chunk_size: int):
+        if sampler.lengths != dataset.lengths:
+            raise ValueError("the sampler was built for other trajectories than the dataset holds")
+        self.dataset = dataset
+        self.sampler = sampler
+        self.normalizer = normalizer
+        self.chunk_size = chunk_size
+
+    def next_batch(self, part: slice = slice(None)) -> dict[str, Any]:
+        """The next batch; `part` keeps only some of its trajectories (one process's share of a global
+        batch: the sampler still draws the whole batch, so every process stays in step)."""
+        demos, steps = self.sampler.sample()
+        demos, steps = demos[part], steps[part]
+        ds = self.dataset
+        chunks = np.stack([ds.chunks(d, s, self.chunk_size) for d, s in zip(demos, steps)])
+        return {
+            "images": np.stack([ds.images(d, s) for d, s in zip(demos, steps)]),
+            "proprio": np.stack([ds.proprio(d, s) for d, s in zip(demos, steps)]),
+            "actions": self.normalizer.normalize(chunks),
+            "instruction": [ds.instruction] * len(demos),
+            "indices": steps.astype(np.int64),
+            "demos": demos.astype(np.int64),
+        }
+
+    def __iter__(self) -> Iterator[dict[str, Any]]:
+        while True:
+            yield self.next_batch()
+
+    def state_dict(self) -> dict:
+        return self.sampler.state_dict()
+
+    def load_state_dict(self, state: dict) -> None:
+        self.sampler.load_state_dict(state)
+
+
+def to_torch(batch: dict[str, Any]) -> dict[str, Any]:
+    """The same batch with numpy arrays as torch tensors (shared memory, no copy)."""
+    import torch
+
+    return {k: torch.from_numpy(v) if isinstance(v, np.ndarray) else v for k, v in batch.items()}

@@ -1,0 +1,16 @@
+"""Simulated tasks: robosuite Lift, Stack and the memory task SwapCubes, with scripted experts.
+
+    env = make_env(spec.task); obs = env.reset(seed=0); obs, r, done, info = env.step(a, render=False)
+
+Never imports unifs.model. `gl` comes first: it picks MUJOCO_GL before mujoco is imported.
+"""
+from .gl import BACKEND as GL_BACKEND  # noqa: I001  (must precede robosuite)
+from .task_env import TaskEnv, make_env, make_proprio
+from .tasks import TASKS, TaskInfo, task_info
+from .experts import make_expert
+from .rollout import Episode, expert_episode
+
+__all__ = [
+    "GL_BACKEND", "TASKS", "Episode", "TaskEnv", "TaskInfo", "expert_episode", "make_env", "make_expert", "make_proprio",
+    "task_info",
+]

@@ -1,0 +1,151 @@
+"""Scripted experts: a proportional controller on the OSC_POSE delta action, in phases.
+
+    expert = make_expert(env)   # after env.reset(seed)
+    action = expert.act()       # clean (7,) action: [dx dy dz] in [-1, 1], rotation, gripper -1 open / +1 close
+
+Rotation is commanded only where a task needs it (Stack turns the fingers away from a close
+neighbour cube); Lift and Swap send zero rotation.
+
+Each task is a generator of actions built from three moves: `move` (go to a target point),
+`hold` (keep a point with a gripper command for n steps), and `pick` / `place` made of them.
+Experts read privileged simulator state (object positions); the policy never sees it.
+"""
+from __future__ import annotations
+
+from typing import Callable, Iterator
+
+import numpy as np
+from robosuite.utils import transform_utils as T
+
+from .swap import CUBE_HALF, slot_xy
+from .task_env import TaskEnv
+
+GAIN = 10.0  # action units per metre of error; the controller maps 1.0 to 5 cm per step
+OPEN, CLOSE = -1.0, 1.0
+HOVER = 0.10
+Point = Callable[[], np.ndarray]
+Actions = Iterator[np.ndarray]
+
+
+def action_towards(env: TaskEnv, target: np.ndarray, gripper: float, ori: np.ndarray | None = None) -> np.ndarray:
+    """Position P-control; with `ori` (a 3x3 world rotation) also turn towards that orientation."""
+    a = np.zeros(7)
+    a[:3] = np.clip(GAIN * (target - env.state()["ee_pos"]), -1.0, 1.0)
+    if ori is not None:
+        a[3:6] = np.clip(rotation_error(env, ori), -1.0, 1.0)  # 1.0 = 0.5 rad: half the error per step
+    a[6] = gripper
+    return a
+
+
+def rotation_error(env: TaskEnv, ori: np.ndarray) -> np.ndarray:
+    """Axis-angle (world frame) that turns the current eef orientation into `ori`."""
+    current = T.quat2mat(T.axisangle2quat(env.state()["ee_ori"]))
+    return T.quat2axisangle(T.mat2quat(ori @ current.T))
+
+
+def move(env: TaskEnv, target: Point, gripper: float, tol: float = 0.01, max_steps: int = 60,
+         ori: np.ndarray | None = None) -> Actions:
+    for _ in range(max_steps):
+        goal = target()
+        turned = ori is None or np.linalg.norm(rotation_error(env, ori)) < 0.05
+        if np.linalg.norm(goal - env.state()["ee_pos"]) < tol and turned:
+            return
+        yield action_towards(env, goal, gripper, ori)
+
+
+def hold(env: TaskEnv, point: np.ndarray, gripper: float, steps: int, ori: np.ndarray | None = None) -> Actions:
+    for _ in range(steps):
+        yield action_towards(env, point, gripper, ori)
+
+
+def above(point: Point, height: float) -> Point:
+    return lambda: point() + np.array([0.0, 0.0, height])
+
+
+def pick(env: TaskEnv, obj: Point, ori: np.ndarray | None = None) -> Actions:
+    yield from move(env, above(obj, HOVER), OPEN, ori=ori)
+    yield from move(env, above(obj, -0.005), OPEN, tol=0.008, ori=ori)
+    yield from hold(env, env.state()["ee_pos"], CLOSE, 10, ori=ori)
+
+
+def place(env: TaskEnv, spot: np.ndarray, ori: np.ndarray | None = None) -> Actions:
+    """Carry the grasped object so its centre lands on `spot`, release, back off upwards."""
+    here = env.state()["ee_pos"]
+    yield from move(env, lambda: np.array([here[0], here[1], spot[2] + HOVER]), CLOSE, tol=0.02, ori=ori)
+    yield from move(env, lambda: spot + np.array([0, 0, HOVER]), CLOSE, ori=ori)
+    yield from move(env, lambda: spot, CLOSE, tol=0.008, ori=ori)
+    yield from hold(env, env.state()["ee_pos"], OPEN, 8, ori=ori)
+    yield from move(env, lambda: spot + np.array([0, 0, 0.08]), OPEN, tol=0.02, ori=ori)
+
+
+def body(env: TaskEnv, body_id: int) -> Point:
+    return lambda: np.array(env.sim.data.body_xpos[body_id])
+
+
+def lift(env: TaskEnv) -> Actions:
+    cube = body(env, env.raw.cube_body_id)
+    yield from pick(env, cube)
+    grasped = env.state()["ee_pos"]
+    yield from move(env, lambda: grasped + np.array([0, 0, 0.15]), CLOSE, max_steps=100)
+
+
+def clear_grasp_yaw(obj: np.ndarray, other: np.ndarray, near: float = 0.10) -> float:
+    """Yaw turn (about world z) that puts the fingers' line across the direction to a close neighbour.
+
+    The fingers open along world y at the start; a neighbour within `near` along that line would
+    be hit by a finger on the way down. Far neighbours need no turn.
+    """
+    d = other[:2] - obj[:2]
+    if np.linalg.norm(d) > near:
+        return 0.0
+    return float(np.arctan(d[1] / d[0])) if abs(d[0]) > 1e-9 else np.pi / 2
+
+
+def stack(env: TaskEnv) -> Actions:
+    red, green = body(env, env.raw.cubeA_body_id), body(env, env.raw.cubeB_body_id)
+    yaw = clear_grasp_yaw(red(), green())
+    start = T.quat2mat(T.axisangle2quat(env.state()["ee_ori"]))
+    ori = None if yaw == 0.0 else T.euler2mat(np.array([0.0, 0.0, yaw])) @ start
+    yield from pick(env, red, ori)
+    # green half-size 0.025, red half-size 0.02, 5 mm clearance
+    yield from place(env, green() + np.array([0, 0, 0.025 + 0.02 + 0.005]), ori)
+
+
+def swap(env: TaskEnv) -> Actions:
+    raw = env.raw
+    home = env.state()["ee_pos"].copy()
+    first = raw.start_zone.index(0)  # the cube that starts in zone 0 moves first
+    second = 1 - first
+    table_z = raw.table_offset[2] + CUBE_HALF + 0.003
+    free_slot = 1 - raw.start_slot[second]
+    yield from pick(env, body(env, raw.cube_body_ids[first]))
+    yield from place(env, np.append(slot_xy(1, free_slot), table_z))
+    yield from move(env, lambda: home, OPEN)
+    yield from hold(env, home, OPEN, 8)  # the ambiguous moment: both cubes in zone 1
+    yield from pick(env, body(env, raw.cube_body_ids[second]))
+    yield from place(env, np.append(slot_xy(0, raw.start_slot[first]), table_z))
+
+
+SCRIPTS: dict[str, Callable[[TaskEnv], Actions]] = {"LiftExpert": lift, "StackExpert": stack, "SwapExpert": swap}
+
+
+class Expert:
+    """Steps a task script; once it is finished, sends no motion and keeps the last gripper command."""
+
+    def __init__(self, env: TaskEnv):
+        self.env = env
+        self.script = SCRIPTS[env.info.expert](env)
+        self.last = np.zeros(7)
+
+    def act(self) -> np.ndarray:
+        action = next(self.script, None)
+        if action is None:
+            action = np.zeros(7)
+            action[6] = self.last[6]
+        self.last = action
+        return action.copy()
+
+
+def make_expert(env: TaskEnv) -> Expert:
+    """An expert for the episode `env` was just reset to."""
+    return Expert(env)

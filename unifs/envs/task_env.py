@@ -1,0 +1,127 @@
+"""TaskEnv: one robosuite task with unifs observations, rendering only when asked.
+
+The robosuite env is made with `use_camera_obs=False` and `hard_reset=False`; images come from
+`sim.render` on demand (pixel-identical to robosuite's camera observations) and are turned
+upright. Proprio is eef position (3), eef axis-angle (3), gripper qpos (2), float32.
+"""
+from __future__ import annotations
+
+import logging
+
+import mujoco
+import numpy as np
+import robosuite
+from robosuite.utils.transform_utils import quat2axisangle
+
+from unifs.config import SpecError
+from unifs.config.task_schema import TaskConfig
+
+from . import swap  # noqa: F401  (registers SwapCubes with robosuite)
+from .tasks import task_info
+
+logging.getLogger("robosuite_logs").setLevel(logging.WARNING)
+MAX_SIZE = 480
+
+
+class TaskEnv:
+    """reset(seed) -> obs; step(action, render) -> (obs | None, reward, done, info); observe(); success()."""
+
+    def __init__(self, cfg: TaskConfig):
+        self.cfg = cfg
+        self.info = task_info(cfg.name)
+        self.instruction = cfg.instruction or self.info.instruction
+        if not 8 <= cfg.camera_size <= MAX_SIZE:
+            raise SpecError(f"task.camera_size={cfg.camera_size}: must be 8 to {MAX_SIZE} pixels "
+                            "(robosuite's offscreen buffer is 640 x 480)")
+        self.env_kwargs = dict(
+            robots="Panda", has_renderer=False, has_offscreen_renderer=True, use_camera_obs=False,
+            use_object_obs=True, reward_shaping=False, hard_reset=False, ignore_done=True,
+            control_freq=cfg.control_freq, horizon=cfg.horizon,
+        )
+        self.raw = robosuite.make(self.info.env_name, seed=0, **self.env_kwargs)
+        try:
+            self.check_cameras()
+        except SpecError:
+            self.raw.close()
+            raise
+        self.t = 0
+        self._obs: dict = {}
+
+    @property
+    def sim(self):
+        return self.raw.sim
+
+    def check_cameras(self) -> None:
+        if not self.cfg.cameras:
+            raise SpecError("task.cameras is empty: name at least one camera, e.g. [agentview]")
+        names = [self.sim.model.camera_id2name(i) for i in range(self.sim.model.ncam)]
+        for cam in self.cfg.cameras:
+            if cam not in names:
+                raise SpecError(f"task.cameras: no camera {cam!r} in task {self.cfg.name}; cameras are: {', '.join(names)}")
+
+    def reset(self, seed: int, render: bool = True) -> dict:
+        """Start the episode of `seed`; the observation has images only with `render`."""
+        np.random.seed(seed % 2**32)  # for anything outside robosuite's own generator
+        # the placement sampler and the robot hold a reference to env.rng: reseed it in place
+        self.raw.rng.bit_generator.state = np.random.default_rng(seed).bit_generator.state
+        self._obs = self.raw.reset()
+        self.t = 0
+        self.set_render_quality()
+        return self.observe() if render else self.state()
+
+    def set_render_quality(self) -> None:
+        ctx = self.sim._render_context_offscreen
+        on = 1 if self.cfg.render_quality == "full" else 0
+        ctx.scn.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = on
+        ctx.scn.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = on
+
+    def step(self, action: np.ndarray, render: bool = True) -> tuple[dict | None, float, bool, dict]:
+        action = np.asarray(action, dtype=np.float64)
+        if action.shape != (7,):
+            raise ValueError(f"action must have shape (7,), got {action.shape}")
+        self._obs, reward, _, _ = self.raw.step(action)
+        self.t += 1
+        success = self.success()
+        done = success or self.t >= self.cfg.horizon
+        return (self.observe() if render else None), float(reward), done, {"success": success, "t": self.t}
+
+    def success(self) -> bool:
+        return bool(self.raw._check_success())
+
+    def state(self) -> dict[str, np.ndarray]:
+        """Low-dimensional values of the current step (no rendering), as stored in the HDF5 layout."""
+        o = self._obs
+        ee_pos = np.asarray(o["robot0_eef_pos"], dtype=np.float64)
+        ee_ori = np.asarray(quat2axisangle(np.asarray(o["robot0_eef_quat"])), dtype=np.float64)
+        gripper = np.asarray(o["robot0_gripper_qpos"], dtype=np.float64)
+        return {
+            "ee_pos": ee_pos, "ee_ori": ee_ori, "gripper_states": gripper,
+            "joint_states": np.asarray(o["robot0_joint_pos"], dtype=np.float64),
+            "proprio": make_proprio(ee_pos, ee_ori, gripper),
+        }
+
+    def render(self, camera: str) -> np.ndarray:
+        size = self.cfg.camera_size
+        img = self.sim.render(camera_name=camera, width=size, height=size)
+        return np.ascontiguousarray(img[::-1])  # OpenGL rows run bottom-up
+
+    def observe(self) -> dict:
+        """Render every camera of task.cameras now, plus the low-dimensional state."""
+        obs = {cam: self.render(cam) for cam in self.cfg.cameras}
+        obs.update(self.state())
+        return obs
+
+    def sim_state(self) -> np.ndarray:
+        return np.asarray(self.sim.get_state().flatten())
+
+    def close(self) -> None:
+        self.raw.close()
+
+
+def make_proprio(ee_pos, ee_ori, gripper) -> np.ndarray:
+    """The 8-dim proprio vector; unifs.data builds the same from the HDF5 keys."""
+    return np.concatenate([ee_pos, ee_ori, gripper], axis=-1).astype(np.float32)
+
+
+def make_env(cfg: TaskConfig) -> TaskEnv:
+    return TaskEnv(cfg)
