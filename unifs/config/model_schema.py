@@ -64,6 +64,7 @@ class ModelConfig:
     action_dim: int = knob(7, "action dimension (D)")
     proprio_dim: int = knob(8, "proprioception dimension")
     dropout: float = knob(0.0, "dropout in the action expert")
+    attention: str = knob("sdpa", "attention kernel of all layers: sdpa | eager (both exact across batch sizes in fp32)")
 
     def towers(self) -> dict[str, TowerConfig]:
         return {n: t for n, t in (("dinov2", self.dinov2), ("siglip", self.siglip)) if t.enabled}
@@ -99,3 +100,32 @@ class ModelConfig:
                 )
         if not self.latents:
             raise SpecError(f"{path}.latents is empty: the expert needs at least one latent vector")
+        self._validate_shapes(path)
+
+    def _validate_shapes(self, path: str) -> None:
+        grids = {n: self.image_size // t.patch_size for n, t in self.towers().items()}
+        if len(set(grids.values())) > 1:
+            raise SpecError(
+                f"{path}: the towers' patch grids differ ({grids}); channel concatenation per patch needs "
+                "the same image_size // patch_size for every enabled tower"
+            )
+        d = self.dinov2
+        if d.enabled and not d.pretrained_dir and d.intermediate_size % d.hidden_size:
+            raise SpecError(
+                f"{path}.dinov2.intermediate_size={d.intermediate_size} must be a multiple of hidden_size={d.hidden_size} "
+                "(transformers' Dinov2Config takes an integer mlp_ratio)"
+            )
+        widths = {f"{path}.{n}": (t.hidden_size, t.num_heads) for n, t in self.towers().items()}
+        widths[f"{path}.llm"] = (self.llm.hidden_size, self.llm.num_heads)
+        widths[f"{path}.expert"] = (self.llm.hidden_size, self.expert.num_heads)
+        for name, (width, heads) in widths.items():
+            if heads < 1 or width % heads:
+                raise SpecError(f"{name}.num_heads={heads} does not divide the width {width}")
+        if self.llm.num_kv_heads < 1 or self.llm.num_heads % self.llm.num_kv_heads:
+            raise SpecError(f"{path}.llm.num_kv_heads={self.llm.num_kv_heads} does not divide num_heads={self.llm.num_heads}")
+        if not self.llm.pretrained_dir and self.llm.vocab_size < 257:
+            raise SpecError(f"{path}.llm.vocab_size={self.llm.vocab_size}: the byte tokenizer needs at least 257 ids")
+        if self.attention not in ("sdpa", "eager"):
+            raise SpecError(f"{path}.attention={self.attention!r}: expected sdpa or eager")
+        if self.num_action_queries < 1:
+            raise SpecError(f"{path}.num_action_queries={self.num_action_queries}: must be >= 1")

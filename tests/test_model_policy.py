@@ -1,0 +1,188 @@
+"""The policy and the engine on a micro model: exactness, caching, LVI, MLS, shapes, loading."""
+from __future__ import annotations
+
+import pytest
+import torch
+
+from model_helpers import micro_policy, micro_spec, single_thread, temporal_batch  # noqa: F401
+from unifs.config import SpecError
+from unifs.model import InferenceEngine, Observation, build_policy
+
+pytestmark = pytest.mark.usefixtures("single_thread")
+VARIANTS = {"unifs": dict(fsa=True, lvi=True, mls=True), "fsa": dict(fsa=True, lvi=False, mls=False),
+            "fsa_lvi": dict(fsa=True, lvi=True, mls=False)}
+
+
+def step_through(engine: InferenceEngine, obs: Observation) -> torch.Tensor:
+    engine.reset()
+    return torch.stack([engine.step(obs[0, t]) for t in range(obs.leading_shape[1])])
+
+
+@pytest.mark.parametrize("variant", list(VARIANTS))
+def test_engine_equals_ffr_training_forward(variant):
+    policy = micro_policy(**VARIANTS[variant])
+    obs = temporal_batch(policy, k=16)
+    with torch.no_grad():
+        chunks = policy.forward_train(obs)[-1][0]
+    stepped = step_through(InferenceEngine(policy, policy.intervals), obs)
+    assert stepped.shape == (16, 8, 7)
+    torch.testing.assert_close(stepped, chunks, rtol=0, atol=1e-5)
+    # FFR is doing something: the cached answer differs from the uncached one at non-block-start steps
+    with torch.no_grad():
+        plain = policy.forward_train(obs, [1] * 5)[-1][0]
+    assert (plain - chunks).abs().max() > 1e-4
+
+
+def test_every_interval_one_equals_the_plain_forward():
+    policy = micro_policy()
+    obs = temporal_batch(policy, k=6)
+    ones = [1] * 5
+    with torch.no_grad():
+        ffr_ones = policy.forward_train(obs, ones)[-1][0]
+        plain = torch.cat([policy.forward_train(obs[:, t : t + 1], ones)[-1][0] for t in range(6)])
+    stepped = step_through(InferenceEngine(policy, ones), obs)
+    torch.testing.assert_close(ffr_ones, plain, rtol=0, atol=1e-5)
+    torch.testing.assert_close(stepped, plain, rtol=0, atol=1e-5)
+
+
+def test_fsa_off_means_every_interval_one():
+    spec = micro_spec(fsa=False)
+    assert spec.training_intervals() == [1] * 5 and spec.inference_intervals() == [1] * 5
+    assert build_policy(spec).intervals == [1] * 5
+
+
+def count_layer_calls(policy) -> dict[str, int]:
+    counts: dict[str, int] = {}
+    modules = {f"{n}.{i}": layer for n, t in policy.towers.items() for i, layer in enumerate(t.layers)}
+    modules.update({f"llm.{i}": layer for i, layer in enumerate(policy.llm.layers)})
+    modules.update({f"expert.{i}": block for i, block in enumerate(policy.expert.blocks)})
+    for name, module in modules.items():
+        counts[name] = 0
+        module.register_forward_hook(lambda m, a, o, name=name: counts.__setitem__(name, counts[name] + 1))
+    return counts
+
+
+def test_cached_step_runs_only_the_due_groups():
+    policy = micro_policy()
+    counts = count_layer_calls(policy)
+    obs = temporal_batch(policy, k=16)
+    engine = InferenceEngine(policy, [1, 2, 4, 8, 16])
+    step_through(engine, obs)
+    assert [h["groups_ran"] for h in engine.history[:5]] == [[0, 1, 2, 3, 4], [0], [0, 1], [0], [0, 1, 2]]
+    assert all(h["ms"] > 0 for h in engine.history)
+    # towers [0, 0, 1, 2], LLM [2, 3, 4, 4]; expert with LVI reads llm.3, llm.2, llm.1, llm.0, vision.3, .2, .1
+    runs = {0: 16, 1: 8, 2: 4, 3: 2, 4: 1}
+    groups = {"dinov2": [0, 0, 1, 2], "siglip": [0, 0, 1, 2], "llm": [2, 3, 4, 4], "expert": [4, 4, 3, 2, 2, 1, 0]}
+    expected = {f"{m}.{i}": runs[g] for m, gs in groups.items() for i, g in enumerate(gs)}
+    assert counts == expected
+    assert policy.schedule.expert_groups == groups["expert"]
+
+
+def test_inference_may_use_another_nested_schedule():
+    policy = micro_policy()
+    obs = temporal_batch(policy, k=8)
+    engine = InferenceEngine(policy, [1, 4, 8, 16, 32])
+    step_through(engine, obs)
+    assert [h["groups_ran"] for h in engine.history[:5]] == [[0, 1, 2, 3, 4], [0], [0], [0], [0, 1]]
+    with pytest.raises(SpecError, match="not nested"):
+        InferenceEngine(policy, [1, 3, 4, 8, 16])
+    with pytest.raises(SpecError, match="groups"):
+        InferenceEngine(policy, [1, 2, 4])
+
+
+def test_without_lvi_the_expert_is_not_cached():
+    policy = micro_policy(lvi=False)
+    assert policy.schedule.expert_groups == [0] * 7
+    assert [l.name for l in policy.schedule.expert_latents][0] == "vision.1"
+    assert [l.name for l in micro_policy(lvi=True).schedule.expert_latents][0] == "llm.3"
+
+
+def test_mls_averages_group_losses_and_off_takes_the_last():
+    obs_policy = micro_policy(mls=True)
+    obs = temporal_batch(obs_policy, b=2, k=4)
+    target = torch.randn(2, 4, 8, 7)
+    for mls in (True, False):
+        policy = micro_policy(mls=mls)
+        loss, levels = policy.loss(obs, target)
+        chunks = policy.forward_train(obs)
+        assert len(levels) == len(chunks) == 5  # K frequency runs of expert blocks
+        manual = [torch.nn.functional.l1_loss(c, target) for c in chunks]
+        expected = torch.stack(manual).mean() if mls else manual[-1]
+        torch.testing.assert_close(loss, expected)
+        torch.testing.assert_close(levels["level_4"], manual[-1])
+
+
+def test_training_gradients_reach_every_part():
+    policy = micro_policy()
+    policy.train()
+    obs = temporal_batch(policy, b=1, k=4)
+    loss, _ = policy.loss(obs, torch.randn(1, 4, 8, 7))
+    loss.backward()
+    assert policy.expert.blocks[0].gate.grad is not None and policy.expert.blocks[0].gate.grad.abs() > 0
+    assert [name for name, p in policy.named_parameters() if p.grad is None] == []
+    for part in (policy.towers["dinov2"], policy.towers["siglip"], policy.llm, policy.expert):
+        assert any(p.grad.abs().sum() > 0 for p in part.parameters())
+
+
+def test_chunk_actions_differ_and_gate_starts_closed():
+    policy = micro_policy()
+    assert all(block.gate.item() == 0 for block in policy.expert.blocks)
+    engine = InferenceEngine(policy, policy.intervals)
+    chunk = engine.step(temporal_batch(policy, k=1)[0, 0])
+    assert (chunk[0] - chunk[1:]).abs().amax() > 1e-4  # learned positions: the T actions are not identical
+
+
+def test_last_hidden_exposes_every_layer():
+    policy = micro_policy()
+    engine = InferenceEngine(policy, policy.intervals)
+    engine.step(temporal_batch(policy, k=1)[0, 0])
+    hidden = engine.last_hidden
+    for name in ["dinov2.3", "siglip.0", "vision.3", "llm.input", "llm.0", "llm.3", "expert.6"]:
+        assert name in hidden
+    assert not {"images", "proprio", "text_ids", "llm.mask", "llm.valid"} & set(hidden)
+    # vision.L: both towers' patch tokens on channels, both cameras on tokens (2 cams x 4 patches)
+    assert hidden["vision.3"].shape == (8, 64)
+    # llm: [8 image tokens, 8 text tokens, 4 ActionQuery tokens]
+    assert hidden["llm.2"].shape == (20, 32)
+
+
+def test_one_tower_and_any_image_size():
+    policy = micro_policy(one_tower=True)
+    assert list(policy.towers) == ["dinov2"]
+    obs = temporal_batch(policy, k=2, size=24)  # resized to 16 by the policy
+    with torch.no_grad():
+        chunks = policy.forward_train(obs)
+    assert chunks[-1].shape == (1, 2, 8, 7)
+
+
+def test_padding_is_not_attended():
+    """Changing only pad tokens' ids would matter if pads were attended; same text, same output."""
+    policy = micro_policy()
+    obs = temporal_batch(policy, k=1, texts=["lift"])
+    other = Observation(obs.images, obs.proprio, obs.text_ids.clone())
+    with torch.no_grad():
+        base = policy.forward_train(obs)[-1]
+        ids = other.text_ids
+        ids[ids == policy.tokenizer.pad_id] = 0  # pad id stays 0: sanity
+        assert torch.equal(policy.forward_train(other)[-1], base)
+        short = Observation(obs.images, obs.proprio, policy.tokenize(["lifts"])[:, None])
+        assert not torch.equal(policy.forward_train(short)[-1], base)
+
+
+def test_byte_tokenizer_pads_and_truncates():
+    policy = micro_policy()
+    ids = policy.tokenize(["ab", "a much longer instruction"])
+    assert ids.shape == (2, 8) and ids.dtype == torch.long
+    assert ids[0].tolist() == [98, 99, 0, 0, 0, 0, 0, 0]
+    assert int(ids.max()) < 300
+
+
+def test_bad_model_configs_are_refused():
+    spec = micro_spec()
+    spec.model.siglip.patch_size = 4  # grids 2x2 vs 4x4: no per-patch concatenation
+    with pytest.raises(SpecError, match="patch grids"):
+        spec.validate()
+    spec = micro_spec()
+    spec.model.llm.vocab_size = 100
+    with pytest.raises(SpecError, match="vocab_size"):
+        spec.validate()

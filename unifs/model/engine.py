@@ -1,0 +1,64 @@
+"""The stateful inference engine: runs only the due groups, reuses every other unit's cache.
+
+    engine = InferenceEngine(policy, intervals=[1, 2, 4, 8, 16])
+    engine.reset()
+    chunk = engine.step(obs)          # (T, D), normalised actions
+    engine.history[-1]                # {"t": 0, "groups_ran": [0, 1, 2, 3, 4], "ms": 31.2, "cpu_ms": 30.9}
+    engine.last_hidden["llm.3"]       # hidden states of this step, for drift analysis
+
+Inference intervals may differ from the training ones (any nested schedule with one interval per
+group). Timing covers the whole prediction, from the uint8 observation to the chunk on the host.
+"""
+from __future__ import annotations
+
+import time
+
+import torch
+
+from .inputs import Observation
+from .policy import State, UniFSPolicy
+from .schedule import due_groups
+
+
+class InferenceEngine:
+    def __init__(self, policy: UniFSPolicy, intervals: list[int]):
+        self.policy = policy
+        self.intervals = policy.schedule.check(intervals, "inference intervals")
+        self.reset()
+
+    def reset(self) -> None:
+        self.t = 0
+        self.cache: State = {}
+        self.history: list[dict] = []
+
+    @torch.no_grad()
+    def step(self, obs: Observation) -> torch.Tensor:
+        """One prediction step for a single observation (no leading dims)."""
+        if obs.leading_shape:
+            raise ValueError(f"step() takes one observation without leading dims, got {obs.leading_shape}")
+        start, cpu_start = time.perf_counter(), time.process_time()
+        device = self.policy.device
+        groups = due_groups(self.intervals, self.t)
+        due = set(groups)
+        self.cache.update(obs.to(device).flat())
+        self.policy.run(self.cache, due=lambda unit: unit.group in due)
+        chunk = self.policy.expert.decode(self.cache[f"expert.{len(self.policy.expert.blocks) - 1}"])[0].cpu()
+        if device.type == "cuda":
+            torch.cuda.synchronize(device)
+        self.history.append({
+            "t": self.t, "groups_ran": groups, "ms": (time.perf_counter() - start) * 1e3,
+            "cpu_ms": (time.process_time() - cpu_start) * 1e3,  # all threads of this process; see docs/benchmarks.md
+        })
+        self.t += 1
+        return chunk
+
+    @property
+    def last_hidden(self) -> dict[str, torch.Tensor]:
+        """Every hidden state of the latest step (one sample), plus 'vision.L' (towers concatenated).
+        Inputs and the LLM's attention mask / validity are left out: they are not hidden states."""
+        skip = ("images", "proprio", "text_ids", "llm.mask", "llm.valid")
+        hidden = {k: v[0] for k, v in self.cache.items() if k not in skip}
+        depth = min(len(t.layers) for t in self.policy.towers.values())
+        for layer in range(depth):
+            hidden[f"vision.{layer}"] = self.policy.vision_tokens(self.cache, layer)[0]
+        return hidden

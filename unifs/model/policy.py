@@ -1,0 +1,168 @@
+"""UniFSPolicy: the whole model as an ordered list of cached computations ("units").
+
+Every unit has a name, a frequency group and a function of the state (a dict of tensors with one
+leading sample dim N). Training runs every unit over all N = B*K' samples and applies FFR to each
+unit's output with its group's interval (so position t holds what cached inference holds at step
+t); the inference engine runs the same units over one sample, only those of due groups, and keeps
+the others' outputs. One code path for both is what makes the exactness invariant hold.
+
+Unit order: for each tower: embed, layers; then llm.input, LLM layers; then the proprio token
+(group 0: every step) and the expert blocks.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import partial
+from typing import Callable
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from unifs.config.model_schema import ModelConfig
+
+from .expert import ActionExpert
+from .ffr import ffr
+from .inputs import Observation
+from .llm import LanguageModel
+from .schedule import Schedule
+from .tokenizer import build_tokenizer
+from .vision import VisionTower
+
+State = dict[str, torch.Tensor]
+
+
+@dataclass(frozen=True)
+class Unit:
+    name: str
+    group: int
+    reads: tuple[str, ...]  # state keys the unit reads
+    fn: Callable[[State], torch.Tensor | State]
+
+
+class UniFSPolicy(nn.Module):
+    def __init__(self, cfg: ModelConfig, lvi: bool, mls: bool, intervals: list[int]):
+        super().__init__()
+        self.cfg, self.mls = cfg, mls
+        self.schedule = Schedule(cfg, lvi)
+        self.intervals = self.schedule.check(intervals, "training intervals")
+        self.tokenizer = build_tokenizer(cfg.llm.pretrained_dir, cfg.llm.max_text_tokens)
+        self.towers = nn.ModuleDict({n: VisionTower(n, t, cfg.image_size, cfg.attention) for n, t in cfg.towers().items()})
+        vision_width = sum(t.width for t in self.towers.values())
+        self.llm = LanguageModel(cfg.llm, vision_width, cfg.num_action_queries, cfg.attention)
+        latents = self.schedule.expert_latents
+        self.expert = ActionExpert(
+            self.llm.width, cfg.expert.num_heads, cfg.expert.intermediate_size,
+            [vision_width if lat.source == "vision" else self.llm.width for lat in latents],
+            [lat.source == "llm" for lat in latents],
+            cfg.chunk_size, cfg.action_dim, cfg.proprio_dim, cfg.dropout,
+        )
+        self.units = self._units()
+
+    # -- the computation graph -------------------------------------------------------------------
+
+    def _units(self) -> list[Unit]:
+        units: list[Unit] = []
+        for name, tower in self.towers.items():
+            groups = self.schedule.tower_groups[name]
+            units.append(Unit(f"{name}.embed", groups[0], ("images",), partial(self._tower_embed, name)))
+            units += [Unit(f"{name}.{i}", g, (f"{name}.{i - 1}" if i else f"{name}.embed",), partial(self._tower_layer, name, i))
+                      for i, g in enumerate(groups)]
+        groups = self.schedule.llm_groups
+        last = tuple(f"{n}.{len(t.layers) - 1}" for n, t in self.towers.items())
+        units.append(Unit("llm.input", groups[0], last + ("text_ids",), self._llm_input))
+        units += [Unit(f"llm.{i}", g, (f"llm.{i - 1}" if i else "llm.input", "llm.mask"), partial(self._llm_layer, i))
+                  for i, g in enumerate(groups)]
+        units.append(Unit("expert.proprio", 0, ("proprio",), self._proprio_token))
+        for i, (g, lat) in enumerate(zip(self.schedule.expert_groups, self.schedule.expert_latents)):
+            source = [f"{n}.{lat.layer}" for n in self.towers] if lat.source == "vision" else [f"llm.{lat.layer}", "llm.valid"]
+            reads = ([f"expert.{i - 1}"] if i else []) + source + ["expert.proprio"]
+            units.append(Unit(f"expert.{i}", g, tuple(reads), partial(self._expert_block, i)))
+        return units
+
+    def _tower_embed(self, name: str, s: State) -> torch.Tensor:
+        return self.towers[name].embed(s["images"])
+
+    def _tower_layer(self, name: str, i: int, s: State) -> torch.Tensor:
+        return self.towers[name].layer(i, s[f"{name}.{i - 1}" if i else f"{name}.embed"])
+
+    def vision_tokens(self, s: State, layer: int | None) -> torch.Tensor:
+        """Patch tokens of `layer` (None = each tower's last), towers concatenated on channels."""
+        parts = [t.patches(s[f"{n}.{len(t.layers) - 1 if layer is None else layer}"]) for n, t in self.towers.items()]
+        return torch.cat(parts, dim=-1)
+
+    def _llm_input(self, s: State) -> State:
+        return self.llm.embed(self.vision_tokens(s, None), s["text_ids"], self.tokenizer.pad_id)
+
+    def _llm_layer(self, i: int, s: State) -> torch.Tensor:
+        return self.llm.layer(i, s[f"llm.{i - 1}" if i else "llm.input"], s["llm.mask"])
+
+    def _proprio_token(self, s: State) -> torch.Tensor:
+        return self.expert.proprio_token(s["proprio"])
+
+    def _expert_block(self, i: int, s: State) -> torch.Tensor:
+        lat = self.schedule.expert_latents[i]
+        x = s[f"expert.{i - 1}"] if i else self.expert.start(s["proprio"].shape[0])
+        if lat.source == "vision":
+            raw, valid, queries = self.vision_tokens(s, lat.layer), None, None
+        else:
+            h, q = s[f"llm.{lat.layer}"], self.cfg.num_action_queries
+            raw, valid, queries = h[:, :-q], s["llm.valid"][:, :-q], h[:, -q:]
+        return self.expert.blocks[i](x, raw, valid, queries, s["expert.proprio"])
+
+    def run(self, state: State, due: Callable[[Unit], bool] = lambda u: True,
+            after: Callable[[Unit, str, torch.Tensor], torch.Tensor] = lambda u, k, h: h) -> State:
+        """Run the due units in order, writing `after(unit, key, output)` into `state` (in place)."""
+        for unit in self.units:
+            if not due(unit):
+                continue
+            out = unit.fn(state)
+            for key, value in (out.items() if isinstance(out, dict) else [(unit.name, out)]):
+                state[key] = after(unit, key, value)
+        return state
+
+    # -- training --------------------------------------------------------------------------------
+
+    def tokenize(self, texts: list[str]) -> torch.Tensor:
+        return self.tokenizer(list(texts))
+
+    def forward_train(self, obs: Observation, intervals: list[int] | None = None) -> list[torch.Tensor]:
+        """One decoded chunk (B, K', T, D) per MLS group, FFR along K' with the training intervals."""
+        if len(obs.leading_shape) != 2:
+            raise ValueError(f"forward_train wants leading dims (B, K'), got {obs.leading_shape}")
+        b, k = obs.leading_shape
+        intervals = self.intervals if intervals is None else self.schedule.check(intervals)
+        # block size over which each state tensor is known to be constant along K'
+        constant = {"images": 1, "proprio": 1, "text_ids": 1}
+
+        def replace(unit: Unit, key: str, h: torch.Tensor) -> torch.Tensor:
+            n = intervals[unit.group]
+            # a unit whose inputs are all constant over its blocks is itself: FFR would change nothing
+            skip = all(constant[k] % n == 0 for k in unit.reads)
+            constant[key] = n
+            return h if skip else ffr(h.unflatten(0, (b, k)), n, dim=1).flatten(0, 1)
+
+        state = self.run(obs.flat(), after=replace)
+        return [self.expert.decode(state[f"expert.{i}"]).unflatten(0, (b, k)) for i in self.schedule.mls_ends]
+
+    def forward(self, obs: Observation) -> list[torch.Tensor]:
+        return self.forward_train(obs)
+
+    def loss(self, obs: Observation, target_chunks: torch.Tensor,
+             intervals: list[int] | None = None) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        """L1 on normalised actions (B, K', T, D); MLS: mean over expert groups, else the last group."""
+        chunks = self.forward_train(obs, intervals)
+        levels = {f"level_{i}": F.l1_loss(c, target_chunks) for i, c in enumerate(chunks)}
+        losses = list(levels.values())
+        total = torch.stack(losses).mean() if self.mls else losses[-1]
+        return total, levels
+
+    @property
+    def device(self) -> torch.device:
+        return self.expert.chunk.device
+
+
+def build_policy(spec) -> UniFSPolicy:
+    """The policy of a resolved Spec: spec.model, spec.components, spec.training_intervals()."""
+    c = spec.components
+    return UniFSPolicy(spec.model, lvi=c.lvi, mls=c.mls, intervals=spec.training_intervals())

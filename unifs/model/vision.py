@@ -1,0 +1,88 @@
+"""Vision towers: the real DINOv2 / SigLIP architectures from transformers, run layer by layer.
+
+We keep only the parts we run (patch embedding, encoder layers), so each layer can be its own
+cached computation. Outputs are (N, n_cams, tokens, width); DINOv2's first token is its CLS token,
+which `patches()` drops: the LLM and the expert read patch tokens only.
+"""
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from unifs.config import SpecError
+from unifs.config.model_schema import TowerConfig
+
+# per-tower pixel normalisation used in pre-training (ImageNet statistics / SigLIP's [-1, 1])
+PIXEL_STATS = {
+    "dinov2": ((0.485, 0.456, 0.406), (0.229, 0.224, 0.225)),
+    "siglip": ((0.5, 0.5, 0.5), (0.5, 0.5, 0.5)),
+}
+CLS_TOKENS = {"dinov2": 1, "siglip": 0}
+
+
+def build_hf_tower(name: str, cfg: TowerConfig, image_size: int, attention: str) -> nn.Module:
+    from transformers import Dinov2Config, Dinov2Model, SiglipVisionConfig, SiglipVisionModel
+
+    model_cls = {"dinov2": Dinov2Model, "siglip": SiglipVisionModel}[name]
+    if cfg.pretrained_dir:
+        model = model_cls.from_pretrained(cfg.pretrained_dir, attn_implementation=attention)
+        check_pretrained(name, cfg, model.config)
+        return model
+    shape = dict(
+        hidden_size=cfg.hidden_size, num_hidden_layers=cfg.num_layers, num_attention_heads=cfg.num_heads,
+        patch_size=cfg.patch_size, image_size=image_size, attn_implementation=attention,
+    )
+    if name == "dinov2":  # DINOv2 states its MLP width as an integer ratio (checked by the schema)
+        return Dinov2Model(Dinov2Config(mlp_ratio=cfg.intermediate_size // cfg.hidden_size, **shape))
+    return SiglipVisionModel(SiglipVisionConfig(intermediate_size=cfg.intermediate_size, vision_use_head=False, **shape))
+
+
+def check_pretrained(name: str, cfg: TowerConfig, hf) -> None:
+    got = {"hidden_size": hf.hidden_size, "num_layers": hf.num_hidden_layers, "patch_size": hf.patch_size}
+    want = {"hidden_size": cfg.hidden_size, "num_layers": cfg.num_layers, "patch_size": cfg.patch_size}
+    if got != want:
+        raise SpecError(f"model.{name}.pretrained_dir={cfg.pretrained_dir}: checkpoint has {got}, the spec says {want}")
+
+
+class VisionTower(nn.Module):
+    def __init__(self, name: str, cfg: TowerConfig, image_size: int, attention: str):
+        super().__init__()
+        hf = build_hf_tower(name, cfg, image_size, attention)
+        self.name, self.image_size, self.cls_tokens = name, image_size, CLS_TOKENS[name]
+        self.width = hf.config.hidden_size
+        self.embeddings = hf.embeddings
+        if name == "dinov2":
+            self.embeddings.mask_token = None  # only for masked pre-training; would get no gradient
+        self.layers = hf.encoder.layer if name == "dinov2" else hf.encoder.layers
+        # a checkpoint trained at another resolution needs its position embeddings interpolated
+        self.interpolate = hf.config.image_size != image_size
+        mean, std = (torch.tensor(v) for v in PIXEL_STATS[name])
+        # (x / 255 - mean) / std as one multiply-add on the 0..255 values
+        self.register_buffer("scale", 1.0 / (255.0 * std), persistent=False)
+        self.register_buffer("shift", -mean / std, persistent=False)
+
+    def pixels(self, images: torch.Tensor) -> torch.Tensor:
+        """uint8 (M, H, W, 3) -> normalised float (M, 3, image_size, image_size)."""
+        x = torch.addcmul(self.shift, images.float(), self.scale).permute(0, 3, 1, 2)  # normalised in HWC: fast
+        if x.shape[-2:] != (self.image_size, self.image_size):
+            x = F.interpolate(x, size=(self.image_size, self.image_size), mode="bilinear", align_corners=False)
+        return x
+
+    def embed(self, images: torch.Tensor) -> torch.Tensor:
+        """uint8 (N, n_cams, H, W, 3) -> tokens (N, n_cams, tokens, width)."""
+        n, cams = images.shape[:2]
+        x = self.pixels(images.flatten(0, 1))
+        if self.name == "dinov2":
+            h = self.embeddings(x)  # interpolates its position embeddings itself when the grid differs
+        else:
+            h = self.embeddings(x, interpolate_pos_encoding=self.interpolate)
+        return h.unflatten(0, (n, cams))
+
+    def layer(self, i: int, h: torch.Tensor) -> torch.Tensor:
+        n, cams = h.shape[:2]
+        return self.layers[i](h.flatten(0, 1), None).unflatten(0, (n, cams))
+
+    def patches(self, h: torch.Tensor) -> torch.Tensor:
+        """(N, n_cams, tokens, width) -> patch tokens of both cameras (N, n_cams * patches, width)."""
+        return h[:, :, self.cls_tokens:].flatten(1, 2)
