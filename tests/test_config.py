@@ -56,6 +56,15 @@ def test_group_override_switches_and_adds_entries(exp):
     assert load_spec(plain, ["train=short"]).train.steps == 10
 
 
+def test_a_group_the_spec_does_not_list_applies_on_top_of_its_keys(exp, tmp_path):
+    spec_file = write(exp / "e.yaml", {"defaults": [{"model": "tiny"}], "train": {"steps": 5}})
+    assert load_spec(spec_file, ["train=long"]).train.steps == 999  # added: acts like an override
+    listed = write(exp / "l.yaml", {"defaults": [{"model": "tiny"}, {"train": "short"}], "train": {"steps": 5}})
+    assert load_spec(listed, ["train=long"]).train.steps == 5  # switched in place: the file's keys stay on top
+    resolved = write(tmp_path / "run" / "config.yaml", dump_spec(load_spec(UNIFS)))
+    assert load_spec(resolved, ["task=stack"]).task.name == "stack"  # a saved run's spec lists no defaults
+
+
 def test_package_schedules_are_available_everywhere(exp):
     spec_file = write(exp / "e.yaml", {"defaults": [{"model": "tiny"}]})
     assert load_spec(spec_file, ["schedule=ratio_128x"]).schedule.intervals == [1, 8, 32, 64, 128]
@@ -73,9 +82,9 @@ def test_named_schedules_are_nested_and_span_1x_to_128x():
 # -- overrides --------------------------------------------------------------------------------
 
 def test_key_overrides_are_parsed_as_yaml():
-    spec = load_spec(UNIFS, ["train.steps=7", "train.lr=1e-5", "train.debug=true",
+    spec = load_spec(UNIFS, ["train.steps=7", "train.lr=1e-5", "components.mls=false",
                              "model.latents=[llm.0]", "run.dir=/tmp/x y", "task.instruction="])
-    assert spec.train.steps == 7 and spec.train.lr == 1e-5 and spec.train.debug is True
+    assert spec.train.steps == 7 and spec.train.lr == 1e-5 and spec.components.mls is False
     assert spec.model.latents == ["llm.0"] and spec.run.dir == "/tmp/x y" and spec.task.instruction == ""
 
 
@@ -239,3 +248,11 @@ def test_shipped_experiments_compose():
     assert (baseline.components.fsa, baseline.components.lvi, baseline.components.mls) == (False, False, False)
     assert load_spec(UNIFS, ["model=paper"]).model.llm.num_layers == 24
     assert load_spec("unifs").run.name == "unifs"  # bare name found in experiments/
+
+
+def test_debug_mode_shrinks_training_and_data_and_is_stable_on_reload(tmp_path):
+    spec = load_spec(UNIFS, ["train.debug=true"])
+    assert (spec.train.steps, spec.collect.episodes, spec.eval.episodes) == (4, 2, 2)
+    assert spec.data.path == "data/lift-debug-64px.hdf5"  # never mixes with the full dataset
+    write(tmp_path / "config.yaml", dump_spec(spec))
+    assert training_hash(load_spec(tmp_path)) == training_hash(spec)

@@ -8,6 +8,10 @@ from typing import Callable, Sequence
 from unifs.config import SpecError
 
 
+class RunFailed(RuntimeError):
+    """A run that could not finish (e.g. a NaN loss): message printed, exit status 1."""
+
+
 def spec_parser(prog: str, description: str, target: str = "EXPERIMENT") -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog=prog,
@@ -21,12 +25,17 @@ def spec_parser(prog: str, description: str, target: str = "EXPERIMENT") -> argp
 
 
 def run_main(main: Callable[[Sequence[str] | None], int | None], argv: Sequence[str] | None = None) -> None:
-    """Run a command; a SpecError (bad input) prints its message and exits with status 2."""
+    """Run a command: bad input (SpecError) exits 2, a failed run 1, Ctrl-C 130; never a traceback for these."""
     try:
         code = main(argv)
     except SpecError as err:
         print(f"error: {err}", file=sys.stderr)
         sys.exit(2)
+    except RunFailed as err:
+        print(f"error: {err}", file=sys.stderr)
+        sys.exit(1)
+    except KeyboardInterrupt:
+        sys.exit(130)
     except BrokenPipeError:  # output piped into `head` and closed: not an error of ours
         sys.stderr.close()
         sys.exit(0)

@@ -131,18 +131,22 @@ def read_defaults(data: dict, path: Path) -> list[tuple[str, str]]:
 def compose(path: Path, group_overrides: dict[str, str]) -> tuple[dict, Provenance]:
     """The composed (unvalidated) tree of a spec file, with group choices switched or added."""
     data = load_yaml(path)
-    defaults = read_defaults(data, path)
-    chosen = dict(defaults)
-    for group, choice in group_overrides.items():
-        chosen[group] = choice  # switch an entry in place, or append a new one
+    defaults = dict(read_defaults(data, path))
+    switched = {g: c for g, c in group_overrides.items() if g in defaults}
+    added = {g: c for g, c in group_overrides.items() if g not in defaults}
     tree: dict = {}
     prov = Provenance()
-    for group, choice in chosen.items():
-        where = f"override {group}={choice}" if group in group_overrides else f"{display(path)}: defaults"
-        gpath = group_file(group, choice, path.parent, where)
-        gdata = load_yaml(gpath)
-        if "defaults" in gdata:
-            raise SpecError(f"{display(gpath)}: group files cannot have their own 'defaults'")
-        merge(tree, gdata, prov, display(gpath))
+    for group, choice in {**defaults, **switched}.items():  # a switch keeps the entry's place
+        merge_group(tree, prov, group, choice, path, f"override {group}={choice}" if group in switched else None)
     merge(tree, data, prov, display(path))
+    for group, choice in added.items():  # a group the spec does not list acts like an override
+        merge_group(tree, prov, group, choice, path, f"override {group}={choice}")
     return tree, prov
+
+
+def merge_group(tree: dict, prov: Provenance, group: str, choice: str, path: Path, override: str | None) -> None:
+    gpath = group_file(group, choice, path.parent, override or f"{display(path)}: defaults")
+    gdata = load_yaml(gpath)
+    if "defaults" in gdata:
+        raise SpecError(f"{display(gpath)}: group files cannot have their own 'defaults'")
+    merge(tree, gdata, prov, display(gpath))

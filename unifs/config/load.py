@@ -84,6 +84,7 @@ def load_with_provenance(arg: str | os.PathLike, overrides: Iterable[str] = ()) 
         apply_override(tree, prov, ov)
     spec = build(Spec, tree, prov)
     link_schedule_labels(spec, prov, path.parent)
+    spec.apply_debug()
     try:
         spec.validate()
     except SpecError as err:

@@ -107,6 +107,17 @@ class Spec:
         if self.eval.exec_horizon > self.model.chunk_size:
             raise SpecError(f"eval.exec_horizon={self.eval.exec_horizon} exceeds model.chunk_size={self.model.chunk_size}", "eval.exec_horizon")
 
+    def apply_debug(self) -> None:
+        """`train.debug=true`: a few steps on a two-demo dataset of its own (idempotent)."""
+        if not self.train.debug:
+            return
+        self.train.steps = min(self.train.steps, 4)
+        self.train.warmup_steps = min(self.train.warmup_steps, 1)
+        self.train.log_every, self.train.checkpoint_every = 1, 2
+        self.collect.episodes = min(self.collect.episodes, 2)
+        self.data.path = self.data.path or f"data/{self.task.name}-debug-{self.task.camera_size}px.hdf5"
+        self.eval.episodes = min(self.eval.episodes, 2)
+
     def inference_intervals(self) -> list[int]:
         """Intervals the inference engine uses: eval's if set, else training's (all 1 without FSA)."""
         if not self.components.fsa:

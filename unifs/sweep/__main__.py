@@ -1,8 +1,99 @@
-"""python -m unifs.sweep sweeps/NAME.yaml — not implemented yet (issue 6); exits non-zero."""
+"""python -m unifs.sweep sweeps/NAME.yaml [--jobs N] [--dry-run] [--launcher local|slurm] [--runs-dir runs]
+
+Prints the plan, trains what is missing, evaluates every row, writes sweeps_out/NAME/results.{csv,md}
+and the analysis tables and plots. Trained runs live in runs/<training hash> and are shared across
+sweeps; a rerun redoes nothing finished. Exits 1 when any job failed (the others still run).
+"""
+from __future__ import annotations
+
+import argparse
+import subprocess
 import sys
+import time
+from pathlib import Path
+from typing import Sequence
+
+from unifs.cli import run_main
+from unifs.sweep.aggregate import write_results
+from unifs.sweep.expand import load_sweep
+from unifs.sweep.launch import LocalLauncher, SlurmLauncher
+from unifs.sweep.plan import Job, describe, jobs_of, plan_rows
+
+
+class Progress:
+    """Prints one line per finished job with overall progress and an ETA from the mean job time."""
+
+    def __init__(self, total: int):
+        self.total, self.finished, self.failed = total, 0, []
+        self.started = time.time()
+
+    def __call__(self, job: Job, rc: int, seconds: float) -> None:
+        self.finished += 1
+        if rc != 0:
+            self.failed.append(job)
+        elapsed = time.time() - self.started
+        eta = elapsed / self.finished * (self.total - self.finished)
+        status = "ok" if rc == 0 else f"FAILED (exit {rc}), log: {job.log}"
+        print(f"[{self.finished}/{self.total}] {job.kind} {job.name}: {status} in {seconds:.0f} s; "
+              f"ETA for the rest {eta / 60:.1f} min", flush=True)
+
+
+def launcher_of(name: str, jobs: int, settings: dict, out_dir: Path):
+    if name == "slurm":
+        return SlurmLauncher(settings.get("slurm") or {}, out_dir / "slurm")
+    return LocalLauncher(jobs)
+
+
+def run_analysis(out_dir: Path, rows: list[dict]) -> None:
+    """The sweep's tables and plots, where the results have what they need."""
+    commands = []
+    cells = [(r["row"], r["task"], r["train_seed"]) for r in rows]
+    if len(set(cells)) > 1 and len(set(cells)) == len(cells):  # one result per table cell
+        commands.append("analysis.ablation_table")
+    if len({r["ratio"] for r in rows}) > 1:
+        commands.append("analysis.freq_ratio")
+    for module in commands:
+        proc = subprocess.run([sys.executable, "-m", module, str(out_dir)], capture_output=True, text=True)
+        if proc.returncode != 0:
+            print(f"warning: {module} failed: {proc.stderr.strip()}", file=sys.stderr)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m unifs.sweep", description=__doc__.split("\n\n")[1])
+    parser.add_argument("sweep", help="sweep file, e.g. sweeps/freq_ratio.yaml")
+    parser.add_argument("--jobs", type=int, default=None, help="parallel local jobs (default: launcher.jobs or 1)")
+    parser.add_argument("--dry-run", action="store_true", help="print the plan and exit")
+    parser.add_argument("--launcher", choices=["local", "slurm"], default=None)
+    parser.add_argument("--runs-dir", default="runs", help="content-addressed store of trained runs")
+    parser.add_argument("--out", default="sweeps_out", help="where results go (OUT/NAME/)")
+    args = parser.parse_args(argv)
+    sweep = load_sweep(args.sweep)
+    planned = plan_rows(sweep, Path(args.runs_dir))
+    trains, evals = jobs_of(sweep, planned)
+    print(f"sweep {sweep.name}: {len(sweep.rows)} rows\n{describe(trains, evals)}", flush=True)
+    if args.dry_run:
+        return 0
+    out_dir = Path(args.out) / sweep.name
+    out_dir.mkdir(parents=True, exist_ok=True)
+    settings = sweep.launcher
+    launcher = launcher_of(args.launcher or settings.get("kind", "local"), args.jobs or settings.get("jobs", 1), settings, out_dir)
+    todo_train = [j for j in trains if not j.done]
+    progress = Progress(len(todo_train) + sum(not j.done for j in evals))
+    launcher.run(todo_train, progress)
+    failed_hashes = {j.run_dir.name for j in progress.failed}
+    todo_eval = [j for j in evals if not j.done and j.needs not in failed_hashes]
+    launcher.run(todo_eval, progress)
+    rows = write_results(out_dir, planned)
+    run_analysis(out_dir, rows)
+    skipped = sum(1 for j in evals if not j.done and j.needs in failed_hashes)
+    print(f"results: {out_dir / 'results.csv'} ({len(rows)} of {len(planned)} rows)")
+    if progress.failed or skipped:
+        print(f"{len(progress.failed)} job(s) failed, {skipped} evaluation(s) skipped:", file=sys.stderr)
+        for j in progress.failed:
+            print(f"  {j.kind} {j.name}: see {j.log}", file=sys.stderr)
+        return 1
+    return 0
+
 
 if __name__ == "__main__":
-    print("error: the sweep runner is not implemented yet (issue 6: 'Sweep runner'); "
-          "train and evaluate single specs with python -m unifs.train / unifs.evaluate meanwhile",
-          file=sys.stderr)
-    sys.exit(3)
+    run_main(main)

@@ -1,0 +1,194 @@
+"""python -m analysis.ablation_table SWEEP_OUT_DIR [--out DIR]
+
+The component ablation as paper Table 3: one row per component row of the sweep (FSA/LVI/MLS marks),
+success rate (%) per task, average success over tasks, average latency (ms); mean ± standard error
+over training seeds where a cell has several; the best value of each column in bold (highest success,
+lowest latency, compared as printed). Reads results.csv; writes ablation.md and ablation.tex.
+"""
+from __future__ import annotations
+
+import argparse
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Sequence
+
+from analysis.aggregate import Estimate, estimate, first_seen, seed_key
+from analysis.io import InputError, Result, cli, load_results, out_dir
+from unifs.atomic import atomic_write_text
+
+TASK_NAMES = {"libero_spatial": "Spatial", "libero_object": "Object", "libero_goal": "Goal", "libero_10": "Long",
+              "libero_90": "LIBERO-90"}
+NA = "n/a"
+
+
+@dataclass
+class Row:
+    label: str
+    marks: tuple[bool, bool, bool]            # fsa, lvi, mls
+    success: dict[str, Estimate | None]       # task -> success % over seeds
+    avg_success: Estimate | None              # per seed: mean over its tasks
+    avg_latency: Estimate | None              # per seed: mean of latency_mean_ms over its tasks
+
+
+@dataclass
+class Table:
+    tasks: list[str]
+    rows: list[Row]
+    seeds: list[str]
+    episodes: list[int]                       # distinct episode counts of the cells, sorted
+
+
+def seed_means(results: list[Result], value: Callable[[Result], float]) -> Estimate | None:
+    """For each seed, the mean over the tasks it has; then over seeds."""
+    seeds = sorted({r.train_seed for r in results}, key=seed_key)
+    per_seed = []
+    for s in seeds:
+        vals = [value(r) for r in results if r.train_seed == s]
+        per_seed.append(sum(vals) / len(vals))
+    return estimate(per_seed)
+
+
+def check_unique(results: list[Result], path: Path) -> None:
+    seen: dict[tuple[str, str, str], int] = {}
+    for r in results:
+        key = (r.row, r.task, r.train_seed)
+        seen[key] = seen.get(key, 0) + 1
+        if seen[key] == 2:
+            raise InputError(f"{path}: row {r.row!r}, task {r.task!r}, train seed {r.train_seed} appears more than "
+                             "once (several schedules?); ablation_table expects one result per row, task and seed")
+
+
+def build_row(label: str, results: list[Result], tasks: list[str], path: Path) -> Row:
+    marks = {(r.fsa, r.lvi, r.mls) for r in results}
+    if len(marks) != 1:
+        raise InputError(f"{path}: row {label!r} has entries with different fsa/lvi/mls settings")
+    success = {t: estimate([100 * r.success_rate for r in results if r.task == t]) for t in tasks}
+    return Row(label, marks.pop(), success, seed_means(results, lambda r: 100 * r.success_rate),
+               seed_means(results, lambda r: r.latency_mean_ms))
+
+
+def build_table(results: list[Result], path: Path) -> Table:
+    check_unique(results, path)
+    tasks = first_seen([r.task for r in results])
+    rows = [build_row(lab, [r for r in results if r.row == lab], tasks, path)
+            for lab in first_seen([r.row for r in results])]
+    seeds = sorted({r.train_seed for r in results}, key=seed_key)
+    return Table(tasks, rows, seeds, sorted({r.episodes for r in results}))
+
+
+# --- formatting ---------------------------------------------------------------------------------
+
+def number(e: Estimate | None, pm: str) -> str:
+    if e is None:
+        return NA
+    return f"{e.mean:.1f}" if e.se is None else f"{e.mean:.1f}{pm}{e.se:.1f}"
+
+
+def best(cells: list[Estimate | None], higher: bool) -> float | None:
+    shown = [round(e.mean, 1) for e in cells if e is not None]
+    if not shown:
+        return None
+    return max(shown) if higher else min(shown)
+
+
+def columns(table: Table) -> list[tuple[list[Estimate | None], bool]]:
+    """Each numeric column's cells (row order) and whether higher is better."""
+    cols = [([row.success[t] for row in table.rows], True) for t in table.tasks]
+    cols.append(([row.avg_success for row in table.rows], True))
+    cols.append(([row.avg_latency for row in table.rows], False))
+    return cols
+
+
+def cell_texts(table: Table, pm: str, bold: Callable[[str], str]) -> list[list[str]]:
+    """Formatted numeric cells, row-major, best of each column in bold."""
+    out = [[] for _ in table.rows]
+    for cells, higher in columns(table):
+        top = best(cells, higher)
+        for i, e in enumerate(cells):
+            text = number(e, pm)
+            out[i].append(bold(text) if e is not None and round(e.mean, 1) == top else text)
+    return out
+
+
+def episodes_text(episodes: list[int]) -> str:
+    return f"{episodes[0]}" if len(episodes) == 1 else f"{episodes[0]}–{episodes[-1]}"
+
+
+def caption(table: Table, pm: str) -> str:
+    head = ("Ablation of the UniFS components. Success rate (%) per task and averaged over tasks; "
+            "latency is the mean per prediction step (ms), averaged over tasks.")
+    eps = episodes_text(table.episodes)
+    if len(table.seeds) == 1:
+        tail = f"Training seed {table.seeds[0]}; {eps} evaluation episodes per cell."
+    else:
+        tail = (f"Mean{pm}standard error over {len(table.seeds)} training seeds ({', '.join(table.seeds)}) "
+                f"where a cell has several; {eps} evaluation episodes per seed in each cell.")
+    return f"{head} {tail} Best per column in bold."
+
+
+def task_name(task: str) -> str:
+    return TASK_NAMES.get(task, task)
+
+
+def markdown(table: Table) -> str:
+    header = ["Row", "FSA", "LVI", "MLS"] + [task_name(t) for t in table.tasks] + ["Avg. success (%)",
+                                                                                 "Avg. latency (ms)"]
+    align = [":--", ":-:", ":-:", ":-:"] + ["--:"] * (len(table.tasks) + 2)
+    lines = ["| " + " | ".join(header) + " |", "|" + "|".join(align) + "|"]
+    numbers = cell_texts(table, " ± ", lambda s: f"**{s}**")
+    for row, nums in zip(table.rows, numbers):
+        marks = ["✓" if m else "–" for m in row.marks]
+        lines.append("| " + " | ".join([row.label, *marks, *nums]) + " |")
+    return "\n".join(lines) + "\n\nTable: " + caption(table, " ± ") + "\n"
+
+
+TEX_SPECIAL = {"\\": r"\textbackslash{}", "&": r"\&", "%": r"\%", "$": r"\$", "#": r"\#", "_": r"\_",
+               "{": r"\{", "}": r"\}", "~": r"\textasciitilde{}", "^": r"\^{}"}
+
+
+def tex_escape(text: str) -> str:
+    return "".join(TEX_SPECIAL.get(ch, ch) for ch in text)
+
+
+def latex(table: Table) -> str:
+    n = len(table.tasks)
+    spec = "ccc|" + "c" * n + "|c|c"
+    numbers = cell_texts(table, r" $\pm$ ", lambda s: rf"\textbf{{{s}}}")
+    body = []
+    for row, nums in zip(table.rows, numbers):
+        marks = [r"$\checkmark$" if m else r"$\times$" for m in row.marks]
+        body.append(" & ".join(marks + nums) + rf" \\ % {tex_escape(row.label)}")
+    head = " & ".join([r"\textbf{FSA}", r"\textbf{LVI}", r"\textbf{MLS}"]
+                      + [tex_escape(task_name(t)) for t in table.tasks] + ["Avg.", "Avg."]) + r" \\"
+    cap = caption(table, r" $\pm$ ").replace("(%)", r"(\%)")
+    return "\n".join([
+        r"% needs \usepackage{booktabs,amssymb}",
+        r"\begin{table}[t]", r"\centering", rf"\caption{{{cap}}}", r"\label{tab:ablation}",
+        rf"\begin{{tabular}}{{{spec}}}", r"\toprule",
+        rf"\multicolumn{{3}}{{c|}}{{\textbf{{Components}}}} & \multicolumn{{{n + 1}}}{{c|}}"
+        r"{\textbf{Success Rate (\%)}} & \textbf{Latency (ms)} \\",
+        rf"\cmidrule(lr){{1-3}} \cmidrule(lr){{4-{n + 4}}} \cmidrule(lr){{{n + 5}-{n + 5}}}",
+        head, r"\midrule", *body, r"\bottomrule", r"\end{tabular}", r"\end{table}",
+    ]) + "\n"
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m analysis.ablation_table", description=__doc__.split("\n\n")[1])
+    p.add_argument("input", metavar="SWEEP_OUT_DIR", help="sweeps_out/NAME/ (holding results.csv)")
+    p.add_argument("--out", help="output directory (default: SWEEP_OUT_DIR/analysis/)")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    sweep = Path(args.input)
+    table = build_table(load_results(sweep), sweep / "results.csv")
+    out = out_dir(args.out, sweep)
+    atomic_write_text(out / "ablation.md", markdown(table))
+    atomic_write_text(out / "ablation.tex", latex(table))
+    print(f"wrote {out / 'ablation.md'}\nwrote {out / 'ablation.tex'}")
+    return 0
+
+
+if __name__ == "__main__":
+    cli(main)

@@ -1,0 +1,140 @@
+"""A Rerun recording of one evaluated episode (trace.npz), to scrub through in the Rerun viewer.
+
+Time line "step" (prediction steps). Entities:
+  drift/<layer>        1 - cos(h_{t-1}, h_t) of each hidden state, logged at step t (t >= 1)
+  camera/<name>        every camera image at each step (JPEG)
+  action/chunk         the predicted (executed) action chunk, a (T, action_dim) tensor
+  action/dim_<k>       the chunk's first action, one scalar series per dimension
+  groups/<g>           1 when layer group g ran at that step, else 0
+  latency/ms           that step's latency
+  log/groups_ran       a text line per step: which groups ran and how long it took
+"""
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from analysis.style import depth_colors
+from unifs.atomic import atomic_path
+
+os.environ.setdefault("RERUN_TELEMETRY", "0")
+
+import rerun as rr  # noqa: E402
+import rerun.blueprint as rrb  # noqa: E402
+
+JPEG_QUALITY = 90
+
+
+def entity(*parts: str) -> str:
+    return "/".join(rr.escape_entity_path_part(str(p)) for p in parts)
+
+
+def groups_matrix(patterns: Sequence[str]) -> np.ndarray:
+    """(steps, K) 0/1 from patterns like '0+1+2' ('none' or '' for no group)."""
+    ran = [[int(g) for g in p.split("+")] if p not in ("", "none") else [] for p in patterns]
+    k = max((max(r) for r in ran if r), default=-1) + 1
+    m = np.zeros((len(ran), k), dtype=float)
+    for i, r in enumerate(ran):
+        m[i, r] = 1.0
+    return m
+
+
+def blueprint(cameras: Sequence[str]) -> rrb.Blueprint:
+    cams = [rrb.Spatial2DView(origin=entity("camera", c), name=c) for c in cameras]
+    plots = rrb.Vertical(
+        rrb.TimeSeriesView(origin="drift", name="drift per layer"),
+        rrb.TimeSeriesView(origin="groups", name="groups ran"),
+        rrb.TimeSeriesView(origin="latency", name="latency (ms)"),
+        rrb.TimeSeriesView(origin="action", name="first action of the chunk"),
+        rrb.TensorView(origin="action/chunk", name="action chunk"),
+    )
+    return rrb.Blueprint(rrb.Horizontal(rrb.Vertical(*cams, rrb.TextLogView(origin="log")), plots),
+                         collapse_panels=True)
+
+
+def send_series(rec: rr.RecordingStream, path: str, steps: np.ndarray, values: np.ndarray,
+                name: str, color: Sequence[float] | None = None) -> None:
+    style = rr.SeriesLines(names=[name], colors=[color] if color is not None else None)
+    rec.log(path, style, static=True)
+    rec.send_columns(path, indexes=[rr.TimeColumn("step", sequence=steps)],
+                     columns=rr.Scalars.columns(scalars=np.asarray(values, dtype=float)))
+
+
+def log_series(rec: rr.RecordingStream, trace: dict[str, np.ndarray]) -> None:
+    drift, layers = np.asarray(trace["drift"], dtype=float), [str(x) for x in trace["layers"]]
+    colors = [[int(255 * c) for c in rgba[:3]] for rgba in depth_colors(len(layers))]
+    for j, layer in enumerate(layers):
+        send_series(rec, entity("drift", layer), np.arange(1, drift.shape[0] + 1), drift[:, j], layer, colors[j])
+    steps = np.arange(len(trace["ms"]))
+    send_series(rec, "latency/ms", steps, trace["ms"], "ms")
+    ran = groups_matrix([str(p) for p in trace["groups_ran"]])
+    for g in range(ran.shape[1]):
+        send_series(rec, entity("groups", str(g)), steps, ran[:, g], f"group {g}")
+    first = np.asarray(trace["chunks"], dtype=float)[:, 0, :]
+    for k in range(first.shape[1]):
+        send_series(rec, entity("action", f"dim_{k}"), np.arange(first.shape[0]), first[:, k], f"dim {k}")
+
+
+def log_steps(rec: rr.RecordingStream, trace: dict[str, np.ndarray]) -> None:
+    frames, chunks, cameras = trace["frames"], trace["chunks"], [str(c) for c in trace["cameras"]]
+    for i in range(frames.shape[0]):
+        rec.set_time("step", sequence=i)
+        for c, cam in enumerate(cameras):
+            rec.log(entity("camera", cam), rr.Image(frames[i, c]).compress(jpeg_quality=JPEG_QUALITY))
+        if i < chunks.shape[0]:
+            rec.log("action/chunk", rr.Tensor(np.asarray(chunks[i], dtype=np.float32), dim_names=["t", "dim"]))
+        if i < len(trace["ms"]):
+            rec.log("log/groups_ran", rr.TextLog(f"step {i}: groups {trace['groups_ran'][i]} ran, "
+                                                  f"{float(trace['ms'][i]):.2f} ms"))
+
+
+def write_recording(trace: dict[str, np.ndarray], path: Path, name: str) -> Path:
+    """Write one recording to `path` (atomically) and return it."""
+    rec = rr.RecordingStream("unifs_drift", recording_id=f"unifs_drift/{name}")
+    with atomic_path(path) as tmp:
+        rec.save(tmp, default_blueprint=blueprint([str(c) for c in trace["cameras"]]))
+        log_series(rec, trace)
+        log_steps(rec, trace)
+        rec.disconnect()  # flushes and finalises the file (footer), before the rename
+    return path
+
+
+def slug(text: str) -> str:
+    return "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in text).strip("_.") or "eval"
+
+
+def recording_names(dirs: Sequence[Path]) -> list[str]:
+    """drift.rrd for one evaluation; drift_<label>.rrd (drift_<run>_<label>.rrd on a clash) for several."""
+    if len(dirs) == 1:
+        return ["drift.rrd"]
+    labels = [slug(d.name) for d in dirs]
+    names = [lab if labels.count(lab) == 1 else f"{slug(d.parent.parent.name)}_{lab}" for d, lab in zip(dirs, labels)]
+    return [f"drift_{n}.rrd" if names.count(n) == 1 else f"drift_{n}_{i}.rrd" for i, n in enumerate(names)]
+
+
+def write_all(dirs: Sequence[Path], traces: Sequence[dict[str, np.ndarray]], names: Sequence[str],
+              out: Path) -> list[Path]:
+    """One recording per evaluation directory (file named as recording_names says), titled by `names`."""
+    return [write_recording(t, out / f, n) for t, f, n in zip(traces, recording_names(dirs), names)]
+
+
+def viewer_executable() -> str | None:
+    beside = Path(sys.executable).with_name("rerun")
+    return shutil.which("rerun") or (str(beside) if beside.is_file() else None)
+
+
+def open_viewer(path: Path) -> str:
+    """Open `path` in the Rerun viewer when one is installed and a display exists; say what happened."""
+    exe = viewer_executable()
+    if exe is None:
+        return f"the Rerun viewer is not installed (pip install rerun-sdk); open it later with: rerun {path}"
+    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        return f"no display to open the Rerun viewer on; copy {path} and run: rerun {path.name}"
+    subprocess.Popen([exe, str(path)], start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    return f"opened {path} in the Rerun viewer ({exe})"

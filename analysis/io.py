@@ -1,0 +1,250 @@
+"""Loading result files (what unifs.evaluate and the sweep runner write), with clear errors.
+
+Every loader raises InputError with one line that names the missing file and the command that
+writes it; `cli` turns that into `error: ...` on stderr and exit status 2, without a traceback.
+"""
+from __future__ import annotations
+
+import csv
+import io
+import json
+import sys
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+
+from unifs.atomic import atomic_write_text
+
+EVALUATE = "`python -m unifs.evaluate RUN_DIR`"
+
+
+def evaluate_cmd(eval_dir: Path) -> str:
+    """How RUN_DIR/eval/<label>/ is (re)written, with the run and label filled in where known."""
+    if eval_dir.parent.name == "eval":
+        return f"`python -m unifs.evaluate {eval_dir.parent.parent} eval.label={eval_dir.name}`"
+    return EVALUATE
+
+
+def sweep_cmd(sweep_dir: Path) -> str:
+    """How sweeps_out/NAME/ is written."""
+    name = sweep_dir.name or "NAME"
+    return f"`make sweep NAME={name}` (`python -m unifs.sweep sweeps/{name}.yaml`)"
+
+RESULTS_COLUMNS = (
+    "row,label,task,train_seed,fsa,lvi,mls,schedule,intervals,ratio,exec_horizon,episodes,successes,"
+    "success_rate,latency_mean_ms,latency_min_ms,latency_max_ms,latency_p50_ms,latency_p95_ms,"
+    "theoretical_speedup,training_hash,eval_dir"
+).split(",")
+
+
+class InputError(Exception):
+    """A directory lacks what a command needs, or a file in it is not in the expected format."""
+
+
+def cli(main: Callable[[Sequence[str] | None], int]) -> None:
+    """Run `main` as a command: InputError becomes a one-line message and exit status 2."""
+    try:
+        code = main(None)
+    except InputError as e:
+        print(f"error: {e}", file=sys.stderr)
+        code = 2
+    sys.exit(code)
+
+
+def require(path: Path, producer: str) -> Path:
+    if not path.is_file():
+        where = path.parent if path.parent.is_dir() else f"{path.parent} (which does not exist)"
+        raise InputError(f"{where} has no {path.name}; it is written by {producer}")
+    return path
+
+
+def load_npz(path: Path, keys: Sequence[str], producer: str) -> dict[str, np.ndarray]:
+    require(path, producer)
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            missing = [k for k in keys if k not in z.files]
+            if missing:
+                raise InputError(f"{path} lacks {', '.join(missing)}; rewrite it with {producer}")
+            return {k: z[k] for k in z.files}
+    except (zipfile.BadZipFile, OSError, ValueError) as e:
+        raise InputError(f"{path} is not a readable .npz ({e}); rewrite it with {producer}") from e
+
+
+def load_json(path: Path, producer: str) -> dict:
+    require(path, producer)
+    try:
+        return json.loads(path.read_text())
+    except json.JSONDecodeError as e:
+        raise InputError(f"{path} is not valid JSON ({e}); rewrite it with {producer}") from e
+
+
+def read_csv(path: Path, columns: Sequence[str], producer: str) -> list[dict[str, str]]:
+    require(path, producer)
+    with open(path, newline="") as f:
+        reader = csv.DictReader(f)
+        missing = [c for c in columns if c not in (reader.fieldnames or [])]
+        if missing:
+            raise InputError(f"{path} lacks column(s) {', '.join(missing)}; rewrite it with {producer}")
+        rows = list(reader)
+    if not rows:
+        raise InputError(f"{path} holds no rows; it is written by {producer}")
+    return rows
+
+
+def write_csv(path: Path, header: Sequence[str], rows: Sequence[Sequence[object]]) -> Path:
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(header)
+    writer.writerows(rows)
+    atomic_write_text(path, buf.getvalue())
+    return path
+
+
+def out_dir(arg: str | None, first_input: Path) -> Path:
+    """--out if given, else <input>/analysis/."""
+    out = Path(arg) if arg else first_input / "analysis"
+    out.mkdir(parents=True, exist_ok=True)
+    return out
+
+
+# --- evaluation directories ---------------------------------------------------------------------
+
+def eval_dirs(path: Path, label: str | None = None, needs: str = "drift.npz") -> list[Path]:
+    """An eval dir itself, RUN_DIR/eval/<label>/ with --label, or every RUN_DIR/eval/*/ holding `needs`."""
+    if not path.is_dir():
+        raise InputError(f"{path} does not exist; an evaluation directory is written by {evaluate_cmd(path)}")
+    if label is not None:
+        return [_labelled(path, label, needs)]
+    if (path / needs).is_file() or (path / "eval.json").is_file():
+        return [path]
+    found = sorted(d for d in (path / "eval").glob("*/") if (d / needs).is_file())
+    if not found:
+        raise InputError(f"{path} has no {needs} (nor eval/*/{needs}); it is written by {evaluate_cmd(path)}")
+    return found
+
+
+def _labelled(path: Path, label: str, needs: str) -> Path:
+    d = path / "eval" / label
+    if not d.is_dir():
+        raise InputError(f"{path} has no eval/{label}/; it is written by {evaluate_cmd(d)}")
+    require(d / needs, evaluate_cmd(d))
+    return d
+
+
+def eval_meta(d: Path) -> dict:
+    """eval.json when present (for titles), else {}: the figures need only the array files."""
+    return load_json(d / "eval.json", evaluate_cmd(d)) if (d / "eval.json").is_file() else {}
+
+
+def display_name(d: Path, meta: dict) -> str:
+    """'UniFS', 'baseline', '+FSA+LVI' ... from eval.json components, else the directory's label."""
+    comps = meta.get("components")
+    label = meta.get("label") or d.name
+    if not isinstance(comps, dict):
+        return label
+    on = [k.upper() for k in ("fsa", "lvi", "mls") if comps.get(k)]
+    row = "UniFS" if len(on) == 3 else ("baseline" if not on else "+" + "+".join(on))
+    return f"{row} ({label})"
+
+
+def component_count(meta: dict) -> int:
+    comps = meta.get("components")
+    return sum(bool(v) for v in comps.values()) if isinstance(comps, dict) else 0
+
+
+@dataclass
+class Drift:
+    drift: np.ndarray          # (episodes, transitions, layers) float, NaN-padded
+    layers: list[str]          # depth order
+    transitions: np.ndarray    # (episodes,) valid lengths
+    success: np.ndarray        # (episodes,) bool
+
+
+def load_drift(d: Path) -> Drift:
+    path = d / "drift.npz"
+    producer = evaluate_cmd(d)
+    z = load_npz(path, ("drift", "layers", "transitions", "success"), producer)
+    drift = np.asarray(z["drift"], dtype=float)
+    layers = [str(x) for x in z["layers"]]
+    if drift.ndim != 3 or drift.shape[2] != len(layers):
+        raise InputError(f"{path}: drift has shape {drift.shape}, expected (episodes, transitions, "
+                         f"{len(layers)} layers); rewrite it with {producer}")
+    if not layers or not np.isfinite(drift).any():
+        raise InputError(f"{path} holds no drift values (no layers or no transitions); "
+                         f"evaluate episodes of more than one prediction step with {producer}")
+    return Drift(drift, layers, np.asarray(z["transitions"]), np.asarray(z["success"], dtype=bool))
+
+
+TRACE_KEYS = ("frames", "chunks", "cameras", "ms", "groups_ran", "drift", "layers")
+
+
+def load_trace(d: Path) -> dict[str, np.ndarray]:
+    return load_npz(d / "trace.npz", TRACE_KEYS, evaluate_cmd(d))
+
+
+@dataclass
+class Latency:
+    episode: np.ndarray   # (n,) int
+    step: np.ndarray      # (n,) int
+    ms: np.ndarray        # (n,) float
+    pattern: list[str]    # (n,) groups that ran, like "0+1+2"
+
+
+def load_latency(d: Path) -> Latency:
+    path = d / "latency.csv"
+    producer = evaluate_cmd(d)
+    rows = read_csv(path, ("episode", "step", "ms", "groups_ran"), producer)
+    try:
+        return Latency(np.array([int(r["episode"]) for r in rows]), np.array([int(r["step"]) for r in rows]),
+                       np.array([float(r["ms"]) for r in rows]), [r["groups_ran"] for r in rows])
+    except ValueError as e:
+        raise InputError(f"{path}: {e}; rewrite it with {producer}") from e
+
+
+# --- sweep outputs ------------------------------------------------------------------------------
+
+@dataclass
+class Result:
+    row: str
+    task: str
+    train_seed: str
+    fsa: bool
+    lvi: bool
+    mls: bool
+    schedule: str
+    intervals: str
+    ratio: int
+    episodes: int
+    successes: int
+    success_rate: float
+    latency_mean_ms: float
+    theoretical_speedup: float
+
+
+def _bool(s: str) -> bool:
+    v = s.strip().lower()
+    if v not in ("true", "false", "1", "0"):
+        raise ValueError(f"not a boolean: {s!r}")
+    return v in ("true", "1")
+
+
+def _float(s: str) -> float:
+    return float(s) if s.strip() else float("nan")
+
+
+def load_results(sweep_dir: Path) -> list[Result]:
+    producer = sweep_cmd(sweep_dir)
+    if not sweep_dir.is_dir():
+        raise InputError(f"{sweep_dir} does not exist; a sweep output directory is written by {producer}")
+    path = sweep_dir / "results.csv"
+    rows = read_csv(path, RESULTS_COLUMNS, producer)
+    try:
+        return [Result(r["row"], r["task"], r["train_seed"], _bool(r["fsa"]), _bool(r["lvi"]), _bool(r["mls"]),
+                       r["schedule"], r["intervals"], int(r["ratio"]), int(r["episodes"]), int(r["successes"]),
+                       float(r["success_rate"]), _float(r["latency_mean_ms"]), _float(r["theoretical_speedup"]))
+                for r in rows]
+    except ValueError as e:
+        raise InputError(f"{path}: {e}; rewrite it with {producer}") from e

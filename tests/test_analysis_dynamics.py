@@ -1,0 +1,203 @@
+"""analysis.cosine_dynamics, analysis.drift_rerun, analysis.timing on synthetic evaluation directories."""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from analysis import cosine_dynamics, timing
+from analysis.io import InputError, load_drift, load_latency
+
+ROOT = Path(__file__).resolve().parents[1]
+LAYERS = ["vision.0", "llm.0", "llm.1"]
+NAN = np.nan
+# 2 episodes, up to 4 transitions, 3 layers; episode 1 has one transition, the rest is padding.
+DRIFT = np.array([
+    [[1.0, 0.5, 0.0], [2.0, 0.25, NAN], [3.0, 0.75, 0.5], [4.0, 1.0, 1.0]],
+    [[5.0, 0.125, 2.0], [NAN, NAN, NAN], [NAN, NAN, NAN], [NAN, NAN, NAN]],
+], dtype=np.float32)
+# Known answers (linear percentiles of the finite values of each layer):
+#   vision.0: 1 2 3 4 5          -> median 3,   q1 2,     q3 4
+#   llm.0:    .125 .25 .5 .75 1  -> median .5,  q1 .25,   q3 .75
+#   llm.1:    0 .5 1 2           -> median .75, q1 .375,  q3 1.25
+MEDIANS, Q1, Q3 = [3.0, 0.5, 0.75], [2.0, 0.25, 0.375], [4.0, 0.75, 1.25]
+TRACE_DRIFT = np.vstack([DRIFT[0], [[5.0, 0.125, 2.0]]])  # (steps - 1, layers)
+PATTERNS = ["0+1+2", "0", "0+1", "0", "0+1+2", "0"]
+MS = [30.0, 10.0, 20.0, 12.0, 32.0, 14.0]
+
+
+def png_ok(path: Path, min_kb: float = 10) -> None:
+    data = path.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > min_kb * 1024, path
+
+
+def pdf_ok(path: Path) -> None:
+    data = path.read_bytes()
+    assert data[:5] == b"%PDF-" and len(data) > 2048, path
+
+
+def make_eval(run: Path, label: str = "unifs", components: tuple[bool, bool, bool] = (True, True, True),
+              trace: bool = True) -> Path:
+    d = run / "eval" / label
+    d.mkdir(parents=True)
+    steps = len(PATTERNS)
+    np.savez_compressed(d / "drift.npz", drift=DRIFT, layers=np.array(LAYERS), transitions=np.array([4, 1]),
+                        groups_ran=np.zeros((2, 5, 3), bool), success=np.array([True, False]))
+    lines = ["episode,step,ms,groups_ran"] + [f"{e},{i},{MS[i] + e:.4f},{p}" for e in (0, 1)
+                                             for i, p in enumerate(PATTERNS)]
+    (d / "latency.csv").write_text("\n".join(lines) + "\n")
+    fsa, lvi, mls = components
+    (d / "eval.json").write_text(json.dumps({"label": label, "task": "libero_spatial",
+                                             "components": {"fsa": fsa, "lvi": lvi, "mls": mls}}))
+    if trace:
+        rng = np.random.default_rng(0)
+        np.savez_compressed(
+            d / "trace.npz", frames=rng.integers(0, 255, (steps, 2, 8, 12, 3), dtype=np.uint8),
+            chunks=rng.random((steps, 4, 7)), cameras=np.array(["agentview", "robot0_eye_in_hand"]),
+            ms=np.array(MS), groups_ran=np.array(PATTERNS), drift=TRACE_DRIFT,
+            layers=np.array(LAYERS), success=np.array(True), episode=np.array(0))
+    return d
+
+
+def test_layer_stats_known_medians(tmp_path: Path) -> None:
+    stats = cosine_dynamics.layer_stats(load_drift(make_eval(tmp_path)))
+    assert [s["layer"] for s in stats] == LAYERS
+    assert [s["n"] for s in stats] == [5, 5, 4]
+    assert [s["median"] for s in stats] == MEDIANS
+    assert [s["q1"] for s in stats] == Q1 and [s["q3"] for s in stats] == Q3
+    assert [s["iqr"] for s in stats] == [2.0, 0.5, 0.875]
+    assert [s["mean"] for s in stats] == pytest.approx([3.0, 0.525, 0.875])
+
+
+def test_episode_curves_strip_padding(tmp_path: Path) -> None:
+    d = load_drift(make_eval(tmp_path))
+    assert cosine_dynamics.episode_curves(d, 1).shape == (1, 3)
+    with pytest.raises(InputError, match="out of range"):
+        cosine_dynamics.episode_curves(d, 2)
+
+
+def test_compare_writes_figures_and_stats(tmp_path: Path) -> None:
+    unifs = make_eval(tmp_path / "run_unifs", "unifs")
+    base = make_eval(tmp_path / "run_base", "base", components=(False, False, False))
+    out = tmp_path / "out"
+    assert cosine_dynamics.main([str(unifs), "--compare", str(tmp_path / "run_base"), "--out", str(out)]) == 0
+    png_ok(out / "cosine_dynamics.png")
+    pdf_ok(out / "cosine_dynamics.pdf")
+    lines = (out / "drift_stats.csv").read_text().splitlines()
+    assert lines[0] == ",".join(cosine_dynamics.STATS_HEADER)
+    assert len(lines) == 1 + 2 * len(LAYERS)
+    first = lines[1].split(",")  # baseline (no components) comes first, whatever the argument order
+    assert first[0] == "baseline (base)" and first[1] == str(base) and first[2] == "vision.0"
+    assert [float(x) for x in first[5:8]] == [3.0, 2.0, 4.0]
+    assert not (tmp_path / "run_unifs" / "analysis").exists()
+
+
+def read_recording(path: Path) -> tuple[list[str], dict[str, list[tuple[int, float]]], int]:
+    from rerun.chunk import RrdReader
+
+    reader = RrdReader(path)
+    entities = reader.store().schema().entity_paths()
+    series: dict[str, list[tuple[int, float]]] = {}
+    for chunk in reader.stream():
+        batch = chunk.to_record_batch()
+        names = batch.schema.names
+        if chunk.is_static or "Scalars:scalars" not in names or "step" not in names:
+            continue
+        steps = batch.column(names.index("step")).to_pylist()
+        values = [v[0] for v in batch.column(names.index("Scalars:scalars")).to_pylist()]
+        series.setdefault(chunk.entity_path, []).extend(zip(steps, values))
+    return entities, series, len(reader.blueprints())
+
+
+def test_rerun_recording_loads_back(tmp_path: Path) -> None:
+    run = tmp_path / "run"
+    make_eval(run)
+    out = tmp_path / "out"
+    assert cosine_dynamics.main([str(run), "--out", str(out), "--rerun"]) == 0
+    entities, series, blueprints = read_recording(out / "drift.rrd")
+    expected = {f"/drift/{layer}" for layer in LAYERS} | {
+        "/camera/agentview", "/camera/robot0_eye_in_hand", "/action/chunk", "/latency/ms", "/log/groups_ran",
+        "/groups/0", "/groups/1", "/groups/2"} | {f"/action/dim_{k}" for k in range(7)}
+    assert expected <= set(entities)
+    assert blueprints == 1
+    # drift of transition t (between steps t and t+1) is logged at step t+1
+    assert sorted(series["/drift/vision.0"]) == [(1, 1.0), (2, 2.0), (3, 3.0), (4, 4.0), (5, 5.0)]
+    assert sorted(series["/groups/1"]) == [(i, float("1" in p)) for i, p in enumerate(PATTERNS)]
+    assert not list(out.glob(".*tmp*"))
+
+
+def test_recording_names() -> None:
+    from analysis.drift_rerun import recording_names
+
+    assert recording_names([Path("r/eval/a")]) == ["drift.rrd"]
+    assert recording_names([Path("r1/eval/a"), Path("r2/eval/b")]) == ["drift_a.rrd", "drift_b.rrd"]
+    assert recording_names([Path("r1/eval/a"), Path("r2/eval/a")]) == ["drift_r1_a.rrd", "drift_r2_a.rrd"]
+
+
+def test_timing_marks_and_figure(tmp_path: Path) -> None:
+    d = make_eval(tmp_path / "run")
+    lat = load_latency(d)
+    chosen = timing.select(lat, None, None)
+    assert list(chosen) == [0]
+    ms = lat.ms[chosen[0]]
+    stats = timing.pattern_stats(ms, [lat.pattern[i] for i in chosen[0]])
+    assert list(stats) == ["0", "0+1", "0+1+2"]
+    assert stats["0"] == {"count": 3, "mean": 12.0, "min": 10.0, "max": 14.0}
+    assert [round(v, 6) for _, v, _ in timing.marks(stats, ms)] == [12.0, round(118 / 6, 6), 31.0]
+    out = tmp_path / "out"
+    assert timing.main([str(d), "--episode", "0", "--episode", "1", "--out", str(out)]) == 0
+    png_ok(out / "timing.png")
+    pdf_ok(out / "timing.pdf")
+    rows = (out / "timing.csv").read_text().splitlines()
+    assert rows[0] == "pattern,groups,count,mean_ms,min_ms,max_ms"
+    assert rows[1] == "0,1,6,12.5000,10.0000,15.0000" and rows[-1].startswith("all,,12,")
+    with pytest.raises(InputError, match="no episode 5"):
+        timing.select(lat, [5], None)
+
+
+def run_cli(*args: str) -> subprocess.CompletedProcess:
+    env = {**os.environ, "RERUN_TELEMETRY": "0"}
+    return subprocess.run([sys.executable, "-m", *args], cwd=ROOT, env=env, capture_output=True, text=True,
+                          timeout=60)
+
+
+def test_missing_files_exit_2_naming_the_producer(tmp_path: Path) -> None:
+    make_eval(tmp_path / "run", trace=False)
+    p = run_cli("analysis.cosine_dynamics", str(tmp_path / "run"), "--rerun", "--out", str(tmp_path / "o"))
+    assert p.returncode == 2, p.stderr
+    assert "Traceback" not in p.stderr and len(p.stderr.strip().splitlines()) == 1
+    assert "trace.npz" in p.stderr and f"python -m unifs.evaluate {tmp_path / 'run'} eval.label=unifs" in p.stderr
+    assert not (tmp_path / "o").exists()  # nothing written before the check
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    p = run_cli("analysis.timing", str(empty))
+    assert p.returncode == 2 and "Traceback" not in p.stderr
+    assert "latency.csv" in p.stderr and "python -m unifs.evaluate" in p.stderr
+
+
+def test_missing_drift_in_process(tmp_path: Path) -> None:
+    d = make_eval(tmp_path / "run")
+    (d / "drift.npz").unlink()
+    with pytest.raises(InputError, match=r"has no drift\.npz.*python -m unifs\.evaluate"):
+        cosine_dynamics.main([str(d)])
+    (d / "drift.npz").write_bytes(b"not a zip")
+    with pytest.raises(InputError, match="not a readable .npz"):
+        cosine_dynamics.main([str(d)])
+
+
+def test_open_viewer_messages(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from analysis import drift_rerun
+
+    path = tmp_path / "drift.rrd"
+    monkeypatch.setattr(drift_rerun, "viewer_executable", lambda: None)
+    assert "not installed" in drift_rerun.open_viewer(path)
+    monkeypatch.setattr(drift_rerun, "viewer_executable", lambda: "/bin/true")
+    monkeypatch.setattr(drift_rerun.sys, "platform", "linux")
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    assert drift_rerun.open_viewer(path).startswith("no display")

@@ -1,0 +1,156 @@
+"""analysis.ablation_table and analysis.freq_ratio on synthetic results.csv files with known answers."""
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from analysis import ablation_table, freq_ratio
+from analysis.aggregate import Estimate, seed_key
+from analysis.io import RESULTS_COLUMNS, InputError
+
+ROOT = Path(__file__).resolve().parents[1]
+MARKS = {"baseline": (False, False, False), "+FSA": (True, False, False), "UniFS": (True, True, True)}
+
+
+def result(row: str, task: str, seed: int, success_rate: float, latency: float, ratio: int = 16,
+           episodes: int = 20, schedule: str = "fast_to_slow", intervals: str = "1-2-4-8-16") -> dict:
+    fsa, lvi, mls = (str(m).lower() for m in MARKS[row])
+    return {"row": row, "label": f"{row}_{task}_{seed}", "task": task, "train_seed": seed, "fsa": fsa, "lvi": lvi,
+            "mls": mls, "schedule": schedule, "intervals": intervals, "ratio": ratio, "exec_horizon": 8,
+            "episodes": episodes, "successes": round(success_rate * episodes), "success_rate": success_rate,
+            "latency_mean_ms": latency, "latency_min_ms": 10, "latency_max_ms": 40, "latency_p50_ms": latency,
+            "latency_p95_ms": 39, "theoretical_speedup": 2.5, "training_hash": "abc123",
+            "eval_dir": f"runs/{row}/eval/{task}"}
+
+
+def write_results(d: Path, rows: list[dict]) -> Path:
+    d.mkdir(parents=True, exist_ok=True)
+    lines = [",".join(RESULTS_COLUMNS)] + [",".join(str(r[c]) for c in RESULTS_COLUMNS) for r in rows]
+    (d / "results.csv").write_text("\n".join(lines) + "\n")
+    return d
+
+
+# success rate per seed (0, 1, 2) for Spatial and Long, latency per seed (same for both tasks)
+SEEDED = {
+    "baseline": ([0.90, 0.95, 1.00], [0.80, 0.80, 0.80], [36.0, 37.0, 38.0]),
+    "+FSA": ([0.50, 0.60, 0.70], [0.20, 0.30, 0.40], [22.0, 22.0, 22.0]),
+    "UniFS": ([1.00, 0.95, 1.00], [0.90, 0.85, 0.80], [22.0, 22.0, 22.0]),
+}
+
+SEEDED_MD = """\
+| Row | FSA | LVI | MLS | Spatial | Long | Avg. success (%) | Avg. latency (ms) |
+|:--|:-:|:-:|:-:|--:|--:|--:|--:|
+| baseline | – | – | – | 95.0 ± 2.9 | 80.0 ± 0.0 | 87.5 ± 1.4 | 37.0 ± 0.6 |
+| +FSA | ✓ | – | – | 60.0 ± 5.8 | 30.0 ± 5.8 | 45.0 ± 5.8 | **22.0 ± 0.0** |
+| UniFS | ✓ | ✓ | ✓ | **98.3 ± 1.7** | **85.0 ± 2.9** | **91.7 ± 1.7** | **22.0 ± 0.0** |
+
+Table: Ablation of the UniFS components. Success rate (%) per task and averaged over tasks; latency is the mean \
+per prediction step (ms), averaged over tasks. Mean ± standard error over 3 training seeds (0, 1, 2) where a cell \
+has several; 20 evaluation episodes per seed in each cell. Best per column in bold.
+"""
+
+SINGLE_TEX = r"""% needs \usepackage{booktabs,amssymb}
+\begin{table}[t]
+\centering
+\caption{Ablation of the UniFS components. Success rate (\%) per task and averaged over tasks; latency is the mean per prediction step (ms), averaged over tasks. Training seed 0; 10 evaluation episodes per cell. Best per column in bold.}
+\label{tab:ablation}
+\begin{tabular}{ccc|c|c|c}
+\toprule
+\multicolumn{3}{c|}{\textbf{Components}} & \multicolumn{2}{c|}{\textbf{Success Rate (\%)}} & \textbf{Latency (ms)} \\
+\cmidrule(lr){1-3} \cmidrule(lr){4-5} \cmidrule(lr){6-6}
+\textbf{FSA} & \textbf{LVI} & \textbf{MLS} & Spatial & Avg. & Avg. \\
+\midrule
+$\times$ & $\times$ & $\times$ & 97.0 & 97.0 & 36.5 \\ % baseline
+$\checkmark$ & $\checkmark$ & $\checkmark$ & \textbf{99.0} & \textbf{99.0} & \textbf{17.8} \\ % UniFS
+\bottomrule
+\end{tabular}
+\end{table}
+"""
+
+
+def seeded_rows() -> list[dict]:
+    rows = []
+    for row, (spatial, long, latency) in SEEDED.items():
+        for seed in range(3):
+            rows.append(result(row, "libero_spatial", seed, spatial[seed], latency[seed]))
+            rows.append(result(row, "libero_10", seed, long[seed], latency[seed]))
+    return rows
+
+
+def test_standard_error() -> None:
+    e = Estimate((90.0, 95.0, 100.0))
+    assert e.mean == 95.0 and e.se == pytest.approx(5 / math.sqrt(3))
+    assert Estimate((97.0,)).se is None
+    assert sorted(["10", "2", "0", "b", "a"], key=seed_key) == ["0", "2", "10", "a", "b"]
+
+
+def test_ablation_markdown_exact_with_seeds(tmp_path: Path) -> None:
+    sweep = write_results(tmp_path / "ablation", seeded_rows())
+    assert ablation_table.main([str(sweep)]) == 0
+    assert (sweep / "analysis" / "ablation.md").read_text() == SEEDED_MD
+    tex = (sweep / "analysis" / "ablation.tex").read_text()
+    assert r"\textbf{98.3 $\pm$ 1.7}" in tex and r"37.0 $\pm$ 0.6 \\ % baseline" in tex
+    assert r"$\checkmark$ & $\times$ & $\times$ & 60.0 $\pm$ 5.8" in tex
+
+
+def test_ablation_single_seed_plain_values(tmp_path: Path) -> None:
+    rows = [result("baseline", "libero_spatial", 0, 0.97, 36.5, episodes=10),
+            result("UniFS", "libero_spatial", 0, 0.99, 17.8, episodes=10)]
+    sweep = write_results(tmp_path / "one", rows)
+    out = tmp_path / "tables"
+    assert ablation_table.main([str(sweep), "--out", str(out)]) == 0
+    assert (out / "ablation.tex").read_text() == SINGLE_TEX
+    md = (out / "ablation.md").read_text().splitlines()
+    assert md[2] == "| baseline | – | – | – | 97.0 | 97.0 | 36.5 |"
+    assert md[3] == "| UniFS | ✓ | ✓ | ✓ | **99.0** | **99.0** | **17.8** |"
+    assert "Training seed 0; 10 evaluation episodes per cell." in md[-1]
+
+
+def test_ablation_rejects_duplicate_cells(tmp_path: Path) -> None:
+    rows = [result("UniFS", "libero_spatial", 0, 0.9, 17.0), result("UniFS", "libero_spatial", 0, 0.8, 18.0)]
+    with pytest.raises(InputError, match="appears more than once"):
+        ablation_table.main([str(write_results(tmp_path / "dup", rows))])
+
+
+def freq_rows() -> list[dict]:
+    spec = {1: ("1-1-1-1-1", [1.0, 0.9], [30.0, 32.0]), 24: ("1-2-6-12-24", [0.95, 0.95], [14.0, 14.0]),
+            128: ("1-8-32-64-128", [0.6, 0.7], [12.0, 12.5])}
+    return [result("UniFS", task, seed, sr[seed] - 0.1 * (task == "libero_goal"), lat[seed], ratio=ratio,
+                   schedule=f"ratio_{ratio}x", intervals=iv)
+            for task in ("libero_spatial", "libero_goal") for ratio, (iv, sr, lat) in spec.items()
+            for seed in range(2)]
+
+
+def test_freq_ratio_points_csv_and_figure(tmp_path: Path) -> None:
+    sweep = write_results(tmp_path / "freq", freq_rows())
+    assert freq_ratio.main([str(sweep)]) == 0
+    out = sweep / "analysis"
+    for name, header in (("freq_ratio.png", b"\x89PNG\r\n\x1a\n"), ("freq_ratio.pdf", b"%PDF-")):
+        data = (out / name).read_bytes()
+        assert data.startswith(header) and len(data) > 10 * 1024
+    lines = (out / "freq_ratio.csv").read_text().splitlines()
+    assert lines[0] == ",".join(freq_ratio.CSV_HEADER)
+    assert lines[1] == "libero_spatial,1,2,40,0.95,0.05,31,1,2.5,ratio_1x[1-1-1-1-1]"
+    assert lines[3].startswith("libero_spatial,128,2,40,0.65,0.05,12.25,0.25,")
+    assert [ln.split(",")[:2] for ln in lines[4:]] == [["libero_goal", "1"], ["libero_goal", "24"],
+                                                       ["libero_goal", "128"]]
+
+
+def test_freq_ratio_ticks() -> None:
+    assert freq_ratio.ticks([1, 128]) == [1, 2, 4, 8, 16, 24, 32, 64, 128]
+    assert freq_ratio.ticks([2, 3, 16]) == [2, 3, 4, 8, 16]
+
+
+def test_missing_results_exit_2_naming_the_sweep(tmp_path: Path) -> None:
+    sweep = tmp_path / "sweeps_out" / "ablation"
+    sweep.mkdir(parents=True)
+    for module in ("analysis.ablation_table", "analysis.freq_ratio"):
+        p = subprocess.run([sys.executable, "-m", module, str(sweep)], cwd=ROOT, capture_output=True, text=True,
+                           timeout=60)
+        assert p.returncode == 2 and "Traceback" not in p.stderr
+        assert p.stderr.strip() == (f"error: {sweep} has no results.csv; it is written by `make sweep NAME=ablation` "
+                                    "(`python -m unifs.sweep sweeps/ablation.yaml`)")

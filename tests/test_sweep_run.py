@@ -1,0 +1,91 @@
+"""The sweep runner for real, at micro size: resume after a kill, failures reported, results written."""
+from __future__ import annotations
+
+import csv
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from unifs.config import load_spec
+from unifs.data import ensure_dataset
+
+ROOT = Path(__file__).resolve().parents[1]
+MICRO = ["model=micro", "task.camera_size=16", "collect.episodes=2", "data.samples_per_traj=8",
+         "train.trajectories_per_batch=2", "train.steps=2", "train.device=cpu", "eval.episodes=1", "eval.max_steps=8"]
+
+
+@pytest.fixture(scope="module")
+def demos(tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("data") / "lift16.hdf5"
+    ensure_dataset(load_spec(ROOT / "experiments/unifs.yaml", MICRO + [f"data.path={path}"]))
+    return path
+
+
+def write_sweep(tmp_path: Path, demos: Path, rows: dict) -> Path:
+    path = tmp_path / "mini.yaml"
+    path.write_text(yaml.safe_dump({"name": "mini", "base": str(ROOT / "experiments/unifs.yaml"),
+                                    "overrides": MICRO + [f"data.path={demos}"], "grid": {"row": rows}}, sort_keys=False))
+    return path
+
+
+def sweep_cmd(sweep: Path, tmp_path: Path) -> list[str]:
+    return [sys.executable, "-m", "unifs.sweep", str(sweep), "--runs-dir", str(tmp_path / "runs"),
+            "--out", str(tmp_path / "out")]
+
+
+def commands_run(runs: Path) -> int:
+    """How many train/eval commands the runner started, from the '$ ...' lines of the job logs."""
+    return sum(p.read_text().count("\n$ ") for p in runs.rglob("*.out"))
+
+
+ROWS = {"baseline": ["components.fsa=false", "components.lvi=false", "components.mls=false"], "UniFS": []}
+
+
+def test_killed_sweep_restarts_without_redoing_finished_runs(demos, tmp_path):
+    sweep = write_sweep(tmp_path, demos, ROWS)
+    proc = subprocess.Popen(sweep_cmd(sweep, tmp_path), cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True, start_new_session=True)
+    deadline = time.time() + 180
+    while not list((tmp_path / "runs").glob("*/trained.json")) and time.time() < deadline:
+        time.sleep(0.5)
+    os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C reaches the runner and its running job
+    proc.wait(timeout=60)
+    finished = [p.parent.name for p in (tmp_path / "runs").glob("*/trained.json")]
+    assert finished, "the first training did not finish in time"
+    before = commands_run(tmp_path / "runs")
+    done = subprocess.run(sweep_cmd(sweep, tmp_path), cwd=ROOT, capture_output=True, text=True)
+    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
+    assert f"{len(finished)} trained" in done.stdout
+    for h in finished:  # finished trainings were not started again
+        assert (tmp_path / "runs" / h / "train.out").read_text().count("\n$ ") == 1
+    with open(tmp_path / "out" / "mini" / "results.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert [r["row"] for r in rows] == ["baseline", "UniFS"]
+    assert all(r["episodes"] == "1" for r in rows)
+    after = commands_run(tmp_path / "runs")
+    assert after > before
+    again = subprocess.run(sweep_cmd(sweep, tmp_path), cwd=ROOT, capture_output=True, text=True)
+    assert again.returncode == 0 and "0 to train, 0 to evaluate" in again.stdout
+    assert commands_run(tmp_path / "runs") == after  # everything done: nothing started
+
+
+def test_a_failing_run_does_not_stop_the_others_and_fails_the_sweep(demos, tmp_path):
+    sweep = write_sweep(tmp_path, demos, {"broken": ["data.num_demos=99"], "fine": []})  # the file has 2 demos
+    proc = subprocess.run(sweep_cmd(sweep, tmp_path), cwd=ROOT, capture_output=True, text=True)
+    assert proc.returncode == 1
+    assert "FAILED" in proc.stdout and "train.out" in proc.stderr
+    with open(tmp_path / "out" / "mini" / "results.csv") as f:
+        assert [r["row"] for r in csv.DictReader(f)] == ["fine"]
+
+
+def test_dry_run_prints_the_plan_and_runs_nothing(demos, tmp_path):
+    sweep = write_sweep(tmp_path, demos, ROWS)
+    proc = subprocess.run(sweep_cmd(sweep, tmp_path) + ["--dry-run"], cwd=ROOT, capture_output=True, text=True)
+    assert proc.returncode == 0 and "2 to train, 2 to evaluate" in proc.stdout
+    assert not (tmp_path / "runs").exists()

@@ -1,0 +1,148 @@
+"""End to end at micro size: collect -> train -> checkpoint -> resume -> evaluate; NaN; DDP."""
+from __future__ import annotations
+
+import csv
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+from unifs.config import SpecError, load_spec
+from unifs.data import ensure_dataset
+from unifs.evaluate.runner import evaluate
+from unifs.runs import CHECKPOINT, claim_run_dir
+from unifs.train import loop
+
+ROOT = Path(__file__).resolve().parents[1]
+MICRO = ["model=micro", "task.camera_size=16", "collect.episodes=2", "data.samples_per_traj=8",
+         "train.trajectories_per_batch=2", "train.warmup_steps=1", "train.log_every=1", "train.device=cpu"]
+
+
+@pytest.fixture(scope="module")
+def demos(tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("data") / "lift16.hdf5"
+    ensure_dataset(load_spec(ROOT / "experiments/unifs.yaml", MICRO + [f"data.path={path}"]))
+    return path
+
+
+def spec_for(demos: Path, run_dir: Path, *extra: str):
+    return load_spec(ROOT / "experiments/unifs.yaml", MICRO + [f"data.path={demos}", f"run.dir={run_dir}", *extra])
+
+
+def train_run(spec) -> Path:
+    run_dir = claim_run_dir(spec)
+    loop.train(spec, run_dir)
+    return run_dir
+
+
+def weights(run_dir: Path) -> dict[str, torch.Tensor]:
+    return torch.load(run_dir / CHECKPOINT, weights_only=False)["model"]
+
+
+def log_rows(run_dir: Path) -> list[dict]:
+    with open(run_dir / "train_log.csv") as f:
+        return list(csv.DictReader(f))
+
+
+def test_interrupted_training_resumes_to_the_same_weights(demos, tmp_path, monkeypatch):
+    whole = train_run(spec_for(demos, tmp_path / "whole", "train.steps=6", "train.checkpoint_every=100"))
+    spec = spec_for(demos, tmp_path / "cut", "train.steps=6", "train.checkpoint_every=100")
+    real_step, calls = loop.train_step, []
+
+    def interrupt_at_4(*args):
+        calls.append(1)
+        if len(calls) == 4:
+            raise KeyboardInterrupt
+        return real_step(*args)
+
+    monkeypatch.setattr(loop, "train_step", interrupt_at_4)
+    with pytest.raises(KeyboardInterrupt):
+        train_run(spec)
+    assert torch.load(tmp_path / "cut" / CHECKPOINT, weights_only=False)["step"] == 3
+    monkeypatch.setattr(loop, "train_step", real_step)
+    cut = train_run(spec_for(demos, tmp_path / "cut", "train.steps=6", "train.checkpoint_every=100"))
+    a, b = weights(whole), weights(cut)
+    assert all(torch.equal(a[k], b[k]) for k in a), "resumed run diverged from the uninterrupted one"
+    assert [r["step"] for r in log_rows(cut)] == ["1", "2", "3", "4", "5", "6"]
+    assert [r["loss"] for r in log_rows(cut)] == [r["loss"] for r in log_rows(whole)]
+    assert set(log_rows(cut)[0]) >= {"step", "loss", "level_0", "level_4", "lr", "step_s", "samples_per_s"}
+
+
+def test_run_dir_with_other_training_spec_is_refused_with_a_diff(demos, tmp_path):
+    claim_run_dir(spec_for(demos, tmp_path / "r", "train.steps=2"))
+    with pytest.raises(SpecError, match=r"train.lr: 0.0003 -> 0.001"):
+        claim_run_dir(spec_for(demos, tmp_path / "r", "train.steps=2", "train.lr=1e-3"))
+    claim_run_dir(spec_for(demos, tmp_path / "r", "train.steps=2", "eval.episodes=7"))  # eval-only: fine
+
+
+def test_nan_loss_stops_cleanly_and_keeps_the_last_checkpoint(demos, tmp_path, monkeypatch):
+    spec = spec_for(demos, tmp_path / "nan", "train.steps=5", "train.checkpoint_every=2")
+    from unifs.model.policy import UniFSPolicy
+
+    real_loss, calls = UniFSPolicy.loss, []
+
+    def nan_on_third(self, *args, **kwargs):
+        calls.append(1)
+        loss, levels = real_loss(self, *args, **kwargs)
+        return (loss * float("nan"), levels) if len(calls) == 3 else (loss, levels)
+
+    monkeypatch.setattr(UniFSPolicy, "loss", nan_on_third)
+    with pytest.raises(loop.NonFiniteLoss, match="loss is nan at step 3"):
+        train_run(spec)
+    ckpt = torch.load(tmp_path / "nan" / CHECKPOINT, weights_only=False)
+    assert ckpt["step"] == 2 and all(torch.isfinite(v).all() for v in ckpt["model"].values())
+    assert not (tmp_path / "nan" / "trained.json").exists()
+
+
+EVAL_KEYS = {"success_rate", "per_episode", "per_task", "latency_ms", "theoretical_speedup", "schedule", "episodes",
+             "seed", "versions", "git_commit", "exec_horizon", "components", "task", "training_hash"}
+
+
+def test_evaluation_writes_every_field_and_repeats_exactly(demos, tmp_path):
+    run_dir = train_run(spec_for(demos, tmp_path / "ev", "train.steps=2"))
+    overrides = ["eval.episodes=2", "eval.max_steps=24", "eval.schedule=ratio_4x"]
+    first = evaluate(load_spec(run_dir, overrides), run_dir)
+    report = json.loads((first / "eval.json").read_text())
+    assert EVAL_KEYS <= set(report) and report["episodes"] == 2
+    assert report["schedule"] == {"name": "ratio_4x", "intervals": [1, 1, 1, 2, 4]}
+    assert set(report["versions"]) == {"torch", "robosuite", "mujoco"}
+    assert {"mean", "min", "max", "p50", "p95", "by_pattern"} <= set(report["latency_ms"])
+    assert report["latency_ms"]["count"] == sum(e["prediction_steps"] for e in report["per_episode"]) == 6
+    assert set(report["latency_ms"]["by_pattern"]) == {"0+1+2+3+4", "0+1+2", "0+1+2+3"}  # t = 0, 1, 2
+    assert report["theoretical_speedup"] > 1
+    assert [e["seed"] for e in report["per_episode"]] == [1000, 1001]
+    with __import__("numpy").load(first / "drift.npz") as d:
+        assert d["drift"].shape[:2] == (2, 2) and len(d["layers"]) == d["drift"].shape[2]
+    again = json.loads((evaluate(load_spec(run_dir, overrides + ["eval.label=again"]), run_dir) / "eval.json").read_text())
+    assert again["per_episode"] == report["per_episode"]
+
+
+def test_cli_train_then_evaluate(demos, tmp_path):
+    run = tmp_path / "cli"
+    cmd = [sys.executable, "-m", "unifs.train", "experiments/unifs.yaml", *MICRO, f"data.path={demos}", f"run.dir={run}",
+           "train.steps=2"]
+    proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)  # already trained: resumes at the end
+    assert proc.returncode == 0 and "trained 2 steps" in proc.stdout
+    bad = subprocess.run([sys.executable, "-m", "unifs.evaluate", str(run), "task=stack", "eval.episodes=1"], cwd=ROOT,
+                         capture_output=True, text=True)
+    assert bad.returncode == 2 and "not what was trained" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_two_gloo_processes_match_one_process(demos, tmp_path):
+    common = ["experiments/unifs.yaml", *MICRO, f"data.path={demos}", "train.steps=2", "train.trajectories_per_batch=2"]
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    one = subprocess.run([sys.executable, "-m", "unifs.train", *common, f"run.dir={tmp_path / 'one'}"],
+                         cwd=ROOT, capture_output=True, text=True, env=env)
+    assert one.returncode == 0, one.stderr[-2000:]
+    two = subprocess.run([sys.executable, "-m", "torch.distributed.run", "--nproc_per_node=2", "--master_port=29533",
+                          "-m", "unifs.train", *common, f"run.dir={tmp_path / 'two'}"],
+                         cwd=ROOT, capture_output=True, text=True, env=env)
+    assert two.returncode == 0, two.stderr[-3000:]
+    for a, b in zip(log_rows(tmp_path / "one"), log_rows(tmp_path / "two"), strict=True):
+        assert float(a["loss"]) == pytest.approx(float(b["loss"]), rel=1e-5, abs=1e-6)

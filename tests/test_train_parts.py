@@ -1,0 +1,38 @@
+"""Training pieces that need no model: learning-rate schedules, the train log on resume."""
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from unifs.config.schema import TrainConfig
+from unifs.train.log import TrainLog
+from unifs.train.lr import lr_factor
+
+
+def test_warmup_then_cosine_to_lr_min():
+    cfg = TrainConfig(steps=110, warmup_steps=10, lr=1e-3, lr_min=1e-5, lr_schedule="cosine")
+    assert lr_factor(0, cfg) == pytest.approx(0.1)
+    assert lr_factor(9, cfg) == pytest.approx(1.0)
+    assert lr_factor(10, cfg) == pytest.approx(1.0)
+    assert lr_factor(60, cfg) == pytest.approx(0.01 + 0.99 * 0.5)
+    assert lr_factor(110, cfg) == pytest.approx(0.01)
+    assert all(lr_factor(s, cfg) >= lr_factor(s + 1, cfg) for s in range(10, 110))
+
+
+def test_constant_schedule_without_warmup_is_constant():
+    cfg = TrainConfig(steps=50, warmup_steps=0, lr=1e-5, lr_schedule="constant")
+    assert {lr_factor(s, cfg) for s in range(50)} == {1.0}
+
+
+def test_train_log_drops_rows_past_the_resumed_checkpoint(tmp_path):
+    path = tmp_path / "train_log.csv"
+    log = TrainLog(path, 0)
+    for step in range(1, 6):
+        log.write({"step": step, "loss": 1.0 / step, "lr": 0.1})
+    resumed = TrainLog(path, 3)
+    resumed.write({"step": 4, "loss": 9.0, "lr": 0.1})
+    lines = path.read_text().splitlines()
+    assert lines[0] == "step,loss,lr"
+    assert [line.split(",")[0] for line in lines[1:]] == ["1", "2", "3", "4"]
+    assert math.isclose(float(lines[-1].split(",")[1]), 9.0)

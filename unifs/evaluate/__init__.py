@@ -1,0 +1,1 @@
+"""Closed-loop evaluation: `python -m unifs.evaluate RUN_DIR [overrides...]`."""

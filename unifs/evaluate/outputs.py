@@ -1,0 +1,91 @@
+"""What an evaluation writes: eval.json, latency.csv, drift.npz, trace.npz, videos/."""
+from __future__ import annotations
+
+import io
+import json
+from pathlib import Path
+
+import numpy as np
+
+from unifs.atomic import atomic_write_bytes, atomic_write_text
+from unifs.evaluate.latency import latency_summary, pattern_name
+from unifs.evaluate.rollout import Episode
+
+
+def write_latency_csv(path: Path, episodes: list[Episode]) -> None:
+    lines = ["episode,step,ms,groups_ran"]
+    for ep in episodes:
+        lines += [f"{ep.index},{i},{s['ms']:.4f},{pattern_name(s['groups_ran'])}" for i, s in enumerate(ep.steps)]
+    atomic_write_text(path, "\n".join(lines) + "\n")
+
+
+def npz_bytes(**arrays: np.ndarray) -> bytes:
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **arrays)
+    return buf.getvalue()
+
+
+def write_drift(path: Path, episodes: list[Episode], num_groups: int) -> None:
+    """drift (episodes, transitions, layers) padded with NaN; groups_ran (episodes, steps, K) bool."""
+    layers = next((ep.drift_layers for ep in episodes if ep.drift_layers), [])
+    max_t = max((len(ep.drift) for ep in episodes), default=0)
+    max_s = max((len(ep.steps) for ep in episodes), default=0)
+    drift = np.full((len(episodes), max_t, len(layers)), np.nan, dtype=np.float32)
+    ran = np.zeros((len(episodes), max_s, num_groups), dtype=bool)
+    for e, ep in enumerate(episodes):
+        if ep.drift:
+            drift[e, : len(ep.drift)] = np.asarray(ep.drift, dtype=np.float32)
+        for s, step in enumerate(ep.steps):
+            ran[e, s, step["groups_ran"]] = True
+    atomic_write_bytes(path, npz_bytes(
+        drift=drift, layers=np.asarray(layers), transitions=np.asarray([len(ep.drift) for ep in episodes]),
+        groups_ran=ran, success=np.asarray([ep.success for ep in episodes]),
+    ))
+
+
+def write_trace(path: Path, ep: Episode, cameras: list[str]) -> None:
+    """Frames, executed chunks and groups of one episode, for the Rerun drift viewer."""
+    atomic_write_bytes(path, npz_bytes(
+        frames=np.stack(ep.frames), chunks=np.stack(ep.chunks), cameras=np.asarray(cameras),
+        ms=np.asarray([s["ms"] for s in ep.steps]),
+        groups_ran=np.asarray([pattern_name(s["groups_ran"]) for s in ep.steps]),
+        drift=np.asarray(ep.drift, dtype=np.float32).reshape(len(ep.drift), len(ep.drift_layers)),
+        layers=np.asarray(ep.drift_layers),
+        success=np.asarray(ep.success), episode=np.asarray(ep.index),
+    ))
+
+
+def write_video(path: Path, ep: Episode) -> None:
+    """The agentview frames at prediction steps (rendered anyway), success marked in the corner."""
+    import cv2
+
+    frames = [f[0] for f in ep.frames]
+    h, w = frames[0].shape[:2]
+    tmp = path.with_name(path.stem + ".tmp.mp4")  # cv2 picks the container from the extension
+    writer = cv2.VideoWriter(str(tmp), cv2.VideoWriter_fourcc(*"mp4v"), 5, (w, h))
+    colour = (0, 200, 0) if ep.success else (0, 0, 220)
+    for frame in frames:
+        bgr = cv2.cvtColor(frame, cv2.COLOR_RGB2BGR)
+        cv2.rectangle(bgr, (0, 0), (max(4, w // 10), max(4, h // 10)), colour, -1)
+        writer.write(bgr)
+    writer.release()
+    tmp.replace(path)
+
+
+def eval_report(episodes: list[Episode], meta: dict) -> dict:
+    steps = [s for ep in episodes for s in ep.steps]
+    n = len(episodes)
+    success = [bool(ep.success) for ep in episodes]
+    return {
+        **meta,
+        "success_rate": sum(success) / n if n else 0.0,
+        "episodes": n,
+        "per_episode": [{"episode": ep.index, "seed": ep.seed, "success": ep.success, "length": ep.length,
+                         "prediction_steps": len(ep.steps)} for ep in episodes],
+        "per_task": {meta["task"]: {"success_rate": sum(success) / n if n else 0.0, "episodes": n}},
+        "latency_ms": latency_summary(steps),
+    }
+
+
+def write_eval_json(path: Path, report: dict) -> None:
+    atomic_write_text(path, json.dumps(report, indent=2) + "\n")

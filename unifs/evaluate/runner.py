@@ -1,0 +1,133 @@
+"""Evaluate a trained run: episodes (optionally in worker processes), then the result files."""
+from __future__ import annotations
+
+import subprocess
+from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from unifs.config import Spec, SpecError, training_hash
+from unifs.evaluate.outputs import eval_report, write_drift, write_eval_json, write_latency_csv, write_trace, write_video
+from unifs.evaluate.rollout import Episode, run_episode
+from unifs.runs import CHECKPOINT, NORMALIZATION
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def eval_label(spec: Spec) -> str:
+    if spec.eval.label:
+        return spec.eval.label
+    if spec.eval.intervals and spec.eval.schedule in ("", "custom"):
+        schedule = "n" + "-".join(map(str, spec.eval.intervals))
+    else:
+        schedule = spec.eval.schedule or ("train" if spec.components.fsa else "full")
+    return f"{schedule}-h{spec.eval.exec_horizon}"
+
+
+def load_trained(spec: Spec, run_dir: Path, device: torch.device):
+    """The policy with its checkpoint weights, and the action normaliser of its training data."""
+    from unifs.data import ActionNormalizer
+    from unifs.model import build_policy
+
+    ckpt_path = run_dir / CHECKPOINT
+    if not ckpt_path.is_file():
+        raise SpecError(f"{run_dir}: no {CHECKPOINT}; train it first with python -m unifs.train")
+    policy = build_policy(spec).to(device)
+    policy.load_state_dict(torch.load(ckpt_path, map_location=device, weights_only=False)["model"])
+    policy.eval()
+    return policy, ActionNormalizer.load(run_dir / NORMALIZATION)
+
+
+def evaluate_episodes(spec: Spec, run_dir: Path, indices: list[int], threads: int = 0) -> list[Episode]:
+    """Episodes `indices` in this process: one env, one engine (worker entry point)."""
+    from unifs.envs import make_env
+    from unifs.model import InferenceEngine
+
+    if threads:
+        torch.set_num_threads(threads)
+    device = torch.device("cuda" if torch.cuda.is_available() and spec.train.device != "cpu" else "cpu")
+    policy, normalizer = load_trained(spec, run_dir, device)
+    engine = InferenceEngine(policy, spec.inference_intervals())
+    env = make_env(spec.task)
+    text_ids = policy.tokenize([env.instruction])[0]
+    make_obs = lambda obs: to_observation(obs, spec.task.cameras, text_ids)  # noqa: E731
+    max_steps = spec.eval.max_steps or spec.task.horizon
+    try:
+        return [run_episode(env, engine, normalizer, make_obs, cameras=spec.task.cameras, index=i, seed=spec.eval.seed + i, max_steps=max_steps,
+                            exec_horizon=spec.eval.exec_horizon, keep_frames=i == 0 or i < spec.eval.videos)
+                for i in indices]
+    finally:
+        env.close()
+
+
+def to_observation(obs: dict, cameras: list[str], text_ids: torch.Tensor):
+    """An env observation dict as the policy's single (no leading dims) Observation."""
+    from unifs.model.inputs import Observation
+
+    images = torch.from_numpy(np.stack([obs[c] for c in cameras]))
+    return Observation(images, torch.from_numpy(obs["proprio"]), text_ids)
+
+
+def run_all(spec: Spec, run_dir: Path) -> list[Episode]:
+    indices = list(range(spec.eval.episodes))
+    workers = max(1, min(spec.eval.workers, len(indices)))
+    if workers == 1:
+        return evaluate_episodes(spec, run_dir, indices)
+    shards = [indices[w::workers] for w in range(workers)]
+    threads = max(1, torch.get_num_threads() // workers)
+    with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool:  # one env per process
+        parts = list(pool.map(evaluate_episodes, [spec] * workers, [run_dir] * workers, shards, [threads] * workers))
+    return sorted((ep for part in parts for ep in part), key=lambda ep: ep.index)
+
+
+def schedule_speedup(spec: Spec, intervals: list[int]) -> float:
+    """Full-step FLOPs over mean FLOPs per step of one cycle, counted on an untrained copy of the model."""
+    from unifs.model import build_policy
+    from unifs.model.flops import example_observation, group_flops, theoretical_speedup, unit_flops
+
+    policy = build_policy(spec)
+    per_group = group_flops(policy, unit_flops(policy, example_observation(policy, cams=len(spec.task.cameras))))
+    return theoretical_speedup(per_group, intervals)
+
+
+def git_commit() -> str:
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=REPO, capture_output=True, text=True, check=True)
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown (not a git checkout)"
+    return out.stdout.strip()
+
+
+def versions() -> dict[str, str]:
+    import unifs.envs  # noqa: F401  (picks MUJOCO_GL before robosuite is imported)
+    import mujoco
+    import robosuite
+
+    return {"torch": torch.__version__, "robosuite": robosuite.__version__, "mujoco": mujoco.__version__}
+
+
+def evaluate(spec: Spec, run_dir: Path) -> Path:
+    """Run spec.eval.episodes episodes and write RUN_DIR/eval/<label>/."""
+    out = run_dir / "eval" / eval_label(spec)
+    out.mkdir(parents=True, exist_ok=True)
+    episodes = run_all(spec, run_dir)
+    intervals = spec.inference_intervals()
+    meta = {
+        "label": out.name, "run_dir": str(run_dir), "training_hash": training_hash(spec), "task": spec.task.name,
+        "schedule": {"name": spec.eval.schedule or spec.schedule.name, "intervals": intervals},
+        "exec_horizon": spec.eval.exec_horizon, "seed": spec.eval.seed, "max_steps": spec.eval.max_steps or spec.task.horizon,
+        "components": {"fsa": spec.components.fsa, "lvi": spec.components.lvi, "mls": spec.components.mls},
+        "theoretical_speedup": schedule_speedup(spec, intervals),
+        "versions": versions(), "git_commit": git_commit(), "device": "cuda" if torch.cuda.is_available() else "cpu",
+    }
+    write_latency_csv(out / "latency.csv", episodes)
+    write_drift(out / "drift.npz", episodes, len(intervals))
+    write_trace(out / "trace.npz", episodes[0], spec.task.cameras)
+    for ep in episodes[: spec.eval.videos]:
+        (out / "videos").mkdir(exist_ok=True)
+        write_video(out / "videos" / f"episode_{ep.index:03d}_{'success' if ep.success else 'failure'}.mp4", ep)
+    write_eval_json(out / "eval.json", eval_report(episodes, meta))
+    return out

@@ -1,0 +1,107 @@
+"""Sweep files and their expansion into rows.
+
+    base: experiments/unifs.yaml          # the experiment every row starts from
+    overrides: [eval.episodes=50]         # applied to every row
+    grid:                                 # crossed: every combination of the axes' values
+      row: {baseline: [components.fsa=false, ...], UniFS: []}
+      task: {lift: task=lift, stack: task=stack}
+    zip: {}                               # paired: the i-th value of every axis together
+    launcher: {kind: local, jobs: 1, slurm: {partition: gpu, time_min: 240, gpus_per_node: 1}}
+
+A value is an override string or a list of them. `eval.*` overrides only change evaluation, so rows
+that differ only in them share one trained run (the training hash decides).
+"""
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from unifs.config.compose import display, load_yaml
+from unifs.config.errors import SpecError
+
+KEYS = {"name", "base", "overrides", "grid", "zip", "launcher", "description"}
+
+
+@dataclass(frozen=True)
+class Row:
+    label: str  # e.g. "UniFS/lift"
+    axes: dict[str, str]  # axis -> value label
+    overrides: tuple[str, ...]
+
+    @property
+    def train_overrides(self) -> tuple[str, ...]:
+        return tuple(o for o in self.overrides if not is_eval_override(o))
+
+    @property
+    def eval_overrides(self) -> tuple[str, ...]:
+        return tuple(o for o in self.overrides if is_eval_override(o))
+
+
+@dataclass
+class Sweep:
+    name: str
+    path: Path
+    base: Path
+    overrides: list[str]
+    rows: list[Row]
+    launcher: dict[str, Any] = field(default_factory=dict)
+
+
+def is_eval_override(text: str) -> bool:
+    return text.lstrip("+").startswith("eval.")
+
+
+def as_overrides(value: Any, where: str) -> list[str]:
+    values = [value] if isinstance(value, str) else value
+    if not isinstance(values, list) or not all(isinstance(v, str) for v in values):
+        raise SpecError(f"{where}: expected an override string or a list of them, got {value!r}")
+    return values
+
+
+def read_axes(data: Any, where: str) -> list[tuple[str, list[tuple[str, list[str]]]]]:
+    if data is None:
+        return []
+    if not isinstance(data, dict):
+        raise SpecError(f"{where}: expected a mapping of axis name -> {{value label: overrides}}")
+    axes = []
+    for axis, values in data.items():
+        if not isinstance(values, dict) or not values:
+            raise SpecError(f"{where}.{axis}: expected a non-empty mapping of value label -> overrides")
+        axes.append((axis, [(str(lbl), as_overrides(ov, f"{where}.{axis}.{lbl}")) for lbl, ov in values.items()]))
+    return axes
+
+
+def combine(grid, zipped, where: str) -> list[list[tuple[str, str, list[str]]]]:
+    """Each row as a list of (axis, value label, overrides)."""
+    grid_rows = list(itertools.product(*[[(a, lbl, ov) for lbl, ov in vals] for a, vals in grid])) or [()]
+    lengths = {len(vals) for _, vals in zipped}
+    if len(lengths) > 1:
+        raise SpecError(f"{where}: zip axes must have the same number of values, got {sorted(lengths)}")
+    zip_rows = list(zip(*[[(a, lbl, ov) for lbl, ov in vals] for a, vals in zipped])) or [()]
+    return [list(g) + list(z) for g in grid_rows for z in zip_rows]
+
+
+def load_sweep(path: str | Path) -> Sweep:
+    path = Path(path)
+    data = load_yaml(path)
+    where = display(path)
+    unknown = set(data) - KEYS
+    if unknown:
+        raise SpecError(f"{where}: unknown key(s) {sorted(unknown)}; valid keys: {sorted(KEYS)}")
+    if "base" not in data:
+        raise SpecError(f"{where}: 'base' (the experiment file every row starts from) is required")
+    base = Path(data["base"])
+    if not base.is_file():
+        raise SpecError(f"{where}: base {base} does not exist")
+    overrides = as_overrides(data.get("overrides") or [], f"{where}: overrides")
+    rows = []
+    for combo in combine(read_axes(data.get("grid"), f"{where}: grid"), read_axes(data.get("zip"), f"{where}: zip"), where):
+        label = "/".join(lbl for _, lbl, _ in combo) or "base"
+        row_ov = tuple(overrides) + tuple(o for _, _, ov in combo for o in ov)
+        rows.append(Row(label=label, axes={a: lbl for a, lbl, _ in combo}, overrides=row_ov))
+    if len({r.label for r in rows}) != len(rows):
+        raise SpecError(f"{where}: row labels are not unique; give axis values distinct labels")
+    return Sweep(name=data.get("name") or path.stem, path=path, base=base, overrides=overrides, rows=rows,
+                 launcher=data.get("launcher") or {})

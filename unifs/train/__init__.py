@@ -1,0 +1,1 @@
+"""Training: `python -m unifs.train EXPERIMENT [overrides...]` (the loop is unifs.train.loop.train)."""

@@ -1,0 +1,48 @@
+"""Training data of this process: temporal batches as (Observation, normalised chunk targets).
+
+The sampler draws the *global* batch (identical on every process, same seed); each process reads
+only its own slice of trajectories, so the global batch is the same whatever the world size.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Callable
+
+import torch
+
+from unifs.config import Spec, SpecError
+from unifs.data import build_loader, ensure_dataset
+from unifs.model.inputs import Observation
+from unifs.runs import NORMALIZATION
+from unifs.train.distributed import World, barrier
+
+
+class TrainingData:
+    def __init__(self, spec: Spec, run_dir: Path, world: World, tokenize: Callable[[list[str]], torch.Tensor]):
+        per, rest = divmod(spec.train.trajectories_per_batch, world.size)
+        if rest:
+            raise SpecError(f"train.trajectories_per_batch={spec.train.trajectories_per_batch} does not split "
+                            f"evenly over {world.size} processes", "train.trajectories_per_batch")
+        if world.is_main:
+            ensure_dataset(spec)  # collects the demos first when the file is missing
+        barrier(world)
+        self.loader = build_loader(spec)
+        if world.is_main:
+            self.loader.normalizer.save(run_dir / NORMALIZATION)
+        self.part = slice(world.rank * per, (world.rank + 1) * per)
+        self.text_ids = tokenize([self.loader.dataset.instruction])[0]
+        self.device = world.device
+        self.global_batch_size = spec.train.trajectories_per_batch * spec.data.samples_per_traj
+
+    def next_batch(self) -> tuple[Observation, torch.Tensor]:
+        batch = self.loader.next_batch(self.part)
+        b, k = batch["indices"].shape
+        obs = Observation(torch.from_numpy(batch["images"]), torch.from_numpy(batch["proprio"]),
+                          self.text_ids.expand(b, k, -1).contiguous())
+        return obs.to(self.device), torch.from_numpy(batch["actions"]).to(self.device)
+
+    def state_dict(self) -> dict:
+        return self.loader.state_dict()
+
+    def load_state_dict(self, state: dict) -> None:
+        self.loader.load_state_dict(state)

@@ -1,0 +1,63 @@
+"""torchrun / DDP plumbing: gloo on CPU, nccl on GPU; one process without torchrun."""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import torch
+import torch.distributed as dist
+
+
+@dataclass(frozen=True)
+class World:
+    rank: int
+    size: int
+    device: torch.device
+
+    @property
+    def is_main(self) -> bool:
+        return self.rank == 0
+
+
+def pick_device(name: str) -> torch.device:
+    if name == "auto":
+        name = "cuda" if torch.cuda.is_available() else "cpu"
+    if name == "cuda" and not torch.cuda.is_available():
+        raise RuntimeError("train.device=cuda but no CUDA device is available")
+    return torch.device(name)
+
+
+def init_world(device_name: str) -> World:
+    """Join the torchrun process group when launched by torchrun, else a world of one."""
+    device = pick_device(device_name)
+    if "RANK" not in os.environ:
+        return World(0, 1, device)
+    local_rank = int(os.environ.get("LOCAL_RANK", 0))
+    if device.type == "cuda":
+        torch.cuda.set_device(local_rank)
+        device = torch.device("cuda", local_rank)
+    if not dist.is_initialized():
+        dist.init_process_group("nccl" if device.type == "cuda" else "gloo")
+    return World(dist.get_rank(), dist.get_world_size(), device)
+
+
+def mean_across(world: World, value: torch.Tensor) -> torch.Tensor:
+    if world.size > 1:
+        value = value.detach().clone()
+        dist.all_reduce(value)
+        value /= world.size
+    return value
+
+
+def barrier(world: World) -> None:
+    if world.size > 1:
+        dist.barrier()
+
+
+def from_main(world: World, obj):
+    """The main process's value of `obj`, on every process."""
+    if world.size == 1:
+        return obj
+    box = [obj]
+    dist.broadcast_object_list(box, src=0)
+    return box[0]

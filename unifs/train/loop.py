@@ -1,0 +1,117 @@
+"""The training loop: temporal batches, FFR (inside the policy), MLS, AdamW, checkpoints, resume."""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import torch
+from torch import nn
+from tqdm import tqdm
+
+from unifs.cli import RunFailed
+from unifs.config import Spec
+from unifs.atomic import atomic_write_json
+from unifs.runs import CHECKPOINT, TRAIN_LOG, TRAINED
+from unifs.train.batches import TrainingData
+from unifs.train.checkpoint import load_checkpoint, restore_rng_states, save_checkpoint, seed_everything
+from unifs.train.distributed import World, barrier, init_world, mean_across
+from unifs.train.log import TrainLog
+from unifs.train.lr import lr_factor
+
+
+class NonFiniteLoss(RunFailed):
+    """The loss became NaN or inf; the last good checkpoint is kept."""
+
+
+class LossOf(nn.Module):
+    """Makes `policy.loss` the forward of a module, so DDP can wrap it."""
+
+    def __init__(self, policy: nn.Module):
+        super().__init__()
+        self.policy = policy
+
+    def forward(self, obs, targets):
+        return self.policy.loss(obs, targets)
+
+
+def build_optimizer(policy: nn.Module, spec: Spec) -> tuple[torch.optim.Optimizer, torch.optim.lr_scheduler.LambdaLR]:
+    decay = [p for p in policy.parameters() if p.requires_grad and p.ndim >= 2]
+    no_decay = [p for p in policy.parameters() if p.requires_grad and p.ndim < 2]
+    groups = [{"params": decay, "weight_decay": spec.train.weight_decay}, {"params": no_decay, "weight_decay": 0.0}]
+    opt = torch.optim.AdamW(groups, lr=spec.train.lr)
+    sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda step: lr_factor(step, spec.train))
+    return opt, sched
+
+
+def train(spec: Spec, run_dir: Path, world: World | None = None) -> int:
+    """Train until spec.train.steps, resuming from run_dir/checkpoint.pt if present. Returns the final step."""
+    from unifs.model import build_policy  # the model is imported only where it is trained
+
+    world = world or init_world(spec.train.device)
+    seed_everything(spec.train.seed)
+    policy = build_policy(spec).to(world.device)
+    data = TrainingData(spec, run_dir, world, policy.tokenize)
+    opt, sched = build_optimizer(policy, spec)
+    step = resume(run_dir / CHECKPOINT, policy, opt, sched, data, world)
+    module: nn.Module = LossOf(policy)
+    if world.size > 1:
+        module = nn.parallel.DistributedDataParallel(module, device_ids=[world.device.index] if world.device.type == "cuda" else None)
+    log = TrainLog(run_dir / TRAIN_LOG, step) if world.is_main else None
+
+    def save() -> None:
+        if world.is_main:
+            save_checkpoint(run_dir / CHECKPOINT, model=policy.state_dict(), optimizer=opt.state_dict(),
+                            scheduler=sched.state_dict(), step=step, sampler=data.state_dict())
+
+    started = time.perf_counter()
+    bar = tqdm(total=spec.train.steps, initial=step, desc=f"train {run_dir.name}", disable=not world.is_main, dynamic_ncols=True)
+    try:
+        while step < spec.train.steps:
+            t0 = time.perf_counter()
+            loss, levels = train_step(module, opt, sched, data, spec, world)
+            step += 1
+            dt = time.perf_counter() - t0
+            bar.update(1)
+            bar.set_postfix(loss=f"{loss:.4f}")
+            if log and (step % spec.train.log_every == 0 or step == spec.train.steps):
+                log.write({"step": step, "loss": loss, **levels, "lr": sched.get_last_lr()[0],
+                           "step_s": dt, "samples_per_s": data.global_batch_size / dt})
+            if step % spec.train.checkpoint_every == 0 or step == spec.train.steps:
+                save()
+                barrier(world)
+    except KeyboardInterrupt:
+        save()
+        bar.write(f"interrupted: checkpoint saved at step {step} in {run_dir}; run the same command to resume")
+        raise
+    finally:
+        bar.close()
+    if world.is_main:
+        atomic_write_json(run_dir / TRAINED, {"step": step, "seconds": round(time.perf_counter() - started, 1)})
+    return step
+
+
+def train_step(module, opt, sched, data: "TrainingData", spec: Spec, world: World) -> tuple[float, dict[str, float]]:
+    obs, targets = data.next_batch()
+    loss, levels = module(obs, targets)
+    if not torch.isfinite(loss):
+        raise NonFiniteLoss(f"loss is {loss.item()} at step {sched.last_epoch + 1}; the last good checkpoint is kept")
+    opt.zero_grad(set_to_none=True)
+    loss.backward()
+    if spec.train.grad_clip > 0:
+        nn.utils.clip_grad_norm_(module.parameters(), spec.train.grad_clip)
+    opt.step()
+    sched.step()
+    loss_value = mean_across(world, loss.detach()).item()
+    return loss_value, {k: mean_across(world, v.detach()).item() for k, v in levels.items()}
+
+
+def resume(path: Path, policy, opt, sched, data: "TrainingData", world: World) -> int:
+    if not path.is_file():
+        return 0
+    ckpt = load_checkpoint(path, world.device)
+    policy.load_state_dict(ckpt["model"])
+    opt.load_state_dict(ckpt["optimizer"])
+    sched.load_state_dict(ckpt["scheduler"])
+    data.load_state_dict(ckpt["sampler"])
+    restore_rng_states(ckpt["rng"])
+    return int(ckpt["step"])
