@@ -7,13 +7,12 @@ lowest latency, compared as printed). Reads results.csv; writes ablation.md and 
 """
 from __future__ import annotations
 
-import argparse
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Sequence
 
 from analysis.aggregate import Estimate, estimate, first_seen, seed_key
-from analysis.io import InputError, Result, cli, load_results, out_dir
+from analysis.io import InputError, Result, cli, load_results, out_dir, sweep_dir_parser
 from unifs.atomic import atomic_write_text
 
 TASK_NAMES = {"libero_spatial": "Spatial", "libero_object": "Object", "libero_goal": "Goal", "libero_10": "Long",
@@ -172,15 +171,8 @@ def latex(table: Table) -> str:
     ]) + "\n"
 
 
-def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m analysis.ablation_table", description=__doc__.split("\n\n")[1])
-    p.add_argument("input", metavar="SWEEP_OUT_DIR", help="sweeps_out/NAME/ (holding results.csv)")
-    p.add_argument("--out", help="output directory (default: SWEEP_OUT_DIR/analysis/)")
-    return p
-
-
 def main(argv: Sequence[str] | None = None) -> int:
-    args = parser().parse_args(argv)
+    args = sweep_dir_parser("python -m analysis.ablation_table", __doc__).parse_args(argv)
     sweep = Path(args.input)
     table = build_table(load_results(sweep), sweep / "results.csv")
     out = out_dir(args.out, sweep)

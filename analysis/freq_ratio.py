@@ -8,7 +8,6 @@ and freq_ratio.csv.
 """
 from __future__ import annotations
 
-import argparse
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
@@ -17,7 +16,7 @@ import numpy as np
 from matplotlib.ticker import FixedLocator, NullLocator
 
 from analysis.aggregate import Estimate, estimate, first_seen
-from analysis.io import InputError, Result, cli, load_results, out_dir, write_csv
+from analysis.io import InputError, Result, cli, load_results, out_dir, sweep_dir_parser, write_csv
 from analysis.style import plt, save_figure
 
 BASE_TICKS = [1, 2, 4, 8, 16, 24, 32, 64, 128]
@@ -102,15 +101,8 @@ def csv_rows(pts: list[Point]) -> list[list[object]]:
     return rows
 
 
-def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m analysis.freq_ratio", description=__doc__.split("\n\n")[1])
-    p.add_argument("input", metavar="SWEEP_OUT_DIR", help="sweeps_out/NAME/ (holding results.csv)")
-    p.add_argument("--out", help="output directory (default: SWEEP_OUT_DIR/analysis/)")
-    return p
-
-
 def main(argv: Sequence[str] | None = None) -> int:
-    args = parser().parse_args(argv)
+    args = sweep_dir_parser("python -m analysis.freq_ratio", __doc__).parse_args(argv)
     sweep = Path(args.input)
     pts = points(load_results(sweep))
     out = out_dir(args.out, sweep)

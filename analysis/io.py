@@ -5,6 +5,8 @@ writes it; `cli` turns that into `error: ...` on stderr and exit status 2, witho
 """
 from __future__ import annotations
 
+import argparse
+
 import csv
 import io
 import json
@@ -42,6 +44,14 @@ RESULTS_COLUMNS = (
 
 class InputError(Exception):
     """A directory lacks what a command needs, or a file in it is not in the expected format."""
+
+
+def sweep_dir_parser(prog: str, doc: str) -> argparse.ArgumentParser:
+    """The command line of the commands that read a sweep's results.csv."""
+    p = argparse.ArgumentParser(prog=prog, description=doc.split("\n\n")[1])
+    p.add_argument("input", metavar="SWEEP_OUT_DIR", help="sweeps_out/NAME/ (holding results.csv)")
+    p.add_argument("--out", help="output directory (default: SWEEP_OUT_DIR/analysis/)")
+    return p
 
 
 def cli(main: Callable[[Sequence[str] | None], int]) -> None:
