@@ -34,8 +34,8 @@ class ComponentsConfig:
 class TrainConfig:
     """Optimisation."""
 
-    steps: int = knob(3000, "optimizer steps")
-    trajectories_per_batch: int = knob(4, "trajectories per global batch (batch = this x data.samples_per_traj)")
+    steps: int = knob(2600, "optimizer steps (the CPU default: about 28 min on 2 cores, docs/benchmarks.md)")
+    trajectories_per_batch: int = knob(2, "trajectories per global batch (batch = this x data.samples_per_traj)")
     lr: float = knob(3.0e-4, "peak learning rate (AdamW)")
     lr_schedule: str = knob("cosine", "cosine (warm-up then cosine to lr_min) | constant")
     lr_min: float = knob(1.0e-5, "final learning rate of the cosine schedule")

@@ -117,7 +117,8 @@ def evaluate(spec: Spec, run_dir: Path) -> Path:
     intervals = spec.inference_intervals()
     meta = {
         "label": out.name, "run_dir": str(run_dir), "training_hash": training_hash(spec), "task": spec.task.name,
-        "schedule": {"name": spec.eval.schedule or spec.schedule.name, "intervals": intervals},
+        "schedule": {"name": (spec.eval.schedule or spec.schedule.name) if spec.components.fsa else "none (FSA off)",
+                     "intervals": intervals},
         "exec_horizon": spec.eval.exec_horizon, "seed": spec.eval.seed, "max_steps": spec.eval.max_steps or spec.task.horizon,
         "components": {"fsa": spec.components.fsa, "lvi": spec.components.lvi, "mls": spec.components.mls},
         "theoretical_speedup": schedule_speedup(spec, intervals),
