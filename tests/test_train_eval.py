@@ -105,7 +105,9 @@ EVAL_KEYS = {"success_rate", "per_episode", "per_task", "latency_ms", "theoretic
 def test_evaluation_writes_every_field_and_repeats_exactly(demos, tmp_path):
     run_dir = train_run(spec_for(demos, tmp_path / "ev", "train.steps=2"))
     overrides = ["eval.episodes=2", "eval.max_steps=24", "eval.schedule=ratio_4x"]
-    first = evaluate(load_spec(run_dir, overrides), run_dir)
+    first = evaluate(load_spec(run_dir, overrides + ["eval.videos=1"]), run_dir)
+    videos = list((first / "videos").glob("*.mp4"))
+    assert len(videos) == 1 and videos[0].stat().st_size > 1000 and "episode_000_" in videos[0].name
     report = json.loads((first / "eval.json").read_text())
     assert EVAL_KEYS <= set(report) and report["episodes"] == 2
     assert report["schedule"] == {"name": "ratio_4x", "intervals": [1, 1, 1, 2, 4]}

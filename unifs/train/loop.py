@@ -86,7 +86,7 @@ def train(spec: Spec, run_dir: Path, world: World | None = None) -> int:
     finally:
         bar.close()
     if world.is_main:
-        atomic_write_json(run_dir / TRAINED, {"step": step, "seconds": round(time.perf_counter() - started, 1)})
+        atomic_write_json(run_dir / TRAINED, {"step": step, "seconds_this_process": round(time.perf_counter() - started, 1)})
     return step
 
 
