@@ -92,7 +92,8 @@ def train(spec: Spec, run_dir: Path, world: World | None = None) -> int:
 
 def train_step(module, opt, sched, data: "TrainingData", spec: Spec, world: World) -> tuple[float, dict[str, float]]:
     obs, targets = data.next_batch()
-    loss, levels = module(obs, targets)
+    with torch.autocast("cuda", dtype=torch.bfloat16, enabled=world.device.type == "cuda"):  # fp32 on CPU: faster there
+        loss, levels = module(obs, targets)
     if not torch.isfinite(loss):
         raise NonFiniteLoss(f"loss is {loss.item()} at step {sched.last_epoch + 1}; the last good checkpoint is kept")
     opt.zero_grad(set_to_none=True)
