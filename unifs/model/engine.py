@@ -57,8 +57,9 @@ class InferenceEngine:
         """Every hidden state of the latest step (one sample), plus 'vision.L' (towers concatenated).
         Inputs and the LLM's attention mask / validity are left out: they are not hidden states."""
         skip = ("images", "proprio", "text_ids", "llm.mask", "llm.valid")
-        hidden = {k: v[0] for k, v in self.cache.items() if k not in skip}
+        units = {k: v[0] for k, v in self.cache.items() if k not in skip}
+        towers = [k for k in units if k.split(".")[0] in self.policy.towers]
         depth = min(len(t.layers) for t in self.policy.towers.values())
-        for layer in range(depth):
-            hidden[f"vision.{layer}"] = self.policy.vision_tokens(self.cache, layer)[0]
-        return hidden
+        fused = {f"vision.{layer}": self.policy.vision_tokens(self.cache, layer)[0] for layer in range(depth)}
+        # in depth order: tower layers, the fused vision latents, then the LLM and the expert
+        return {**{k: units[k] for k in towers}, **fused, **{k: v for k, v in units.items() if k not in towers}}
