@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 from typing import Callable, Sequence
 
 from unifs.config import SpecError
@@ -22,6 +23,12 @@ def spec_parser(prog: str, description: str, target: str = "EXPERIMENT") -> argp
     parser.add_argument(target.lower(), metavar=target, help="spec file (experiments/*.yaml) or run directory")
     parser.add_argument("overrides", nargs="*", help="key=value overrides")
     return parser  # parse with parser.parse_intermixed_args(argv): flags may follow overrides
+
+
+def with_default_spec(argv: Sequence[str], default: str = "unifs") -> list[str]:
+    """`task=lift ...` (an override first, no spec file) means experiments/<default>.yaml plus those overrides."""
+    argv = list(argv)
+    return [default, *argv] if argv and "=" in argv[0] and not Path(argv[0]).exists() else argv
 
 
 def run_main(main: Callable[[Sequence[str] | None], int | None], argv: Sequence[str] | None = None) -> None:

@@ -23,16 +23,13 @@ import numpy as np
 from tqdm import tqdm
 
 from unifs.atomic import atomic_path, atomic_write_json, atomic_write_text
-from unifs.cli import RunFailed, run_main, spec_parser
+from unifs.cli import RunFailed, run_main, spec_parser, with_default_spec
 from unifs.config import Spec, SpecError, load_spec
 from unifs.data.layout import UPRIGHT, demo_names, write_episode
 from unifs.data.normalize import ActionNormalizer
 from unifs.data.settings import collect_settings, fingerprint
 from unifs.envs import TaskEnv, make_env
 from unifs.envs.rollout import expert_episode
-
-BASE_SPEC = "unifs"  # experiments/unifs.yaml, when the command line starts with an override
-
 
 def output_path(spec: Spec) -> Path:
     return Path(spec.collect.out or spec.data.path or f"data/{spec.task.name}.hdf5")
@@ -208,12 +205,9 @@ def collect(spec: Spec, out: Path | None = None) -> Path:
 
 
 def parse_args(argv: Sequence[str]) -> tuple[str, list[str]]:
-    argv = list(argv)
-    if argv and "=" in argv[0] and not Path(argv[0]).exists():
-        argv = [BASE_SPEC, *argv]
     parser = spec_parser("python -m unifs.collect", "Collect scripted-expert demos (HDF5) for a spec's task. "
                          "EXPERIMENT may be left out (first argument an override): experiments/unifs.yaml.")
-    args = parser.parse_args(argv)
+    args = parser.parse_args(with_default_spec(argv))
     return args.experiment, args.overrides
 
 

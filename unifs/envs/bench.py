@@ -18,7 +18,7 @@ from typing import Sequence
 
 import numpy as np
 
-from unifs.cli import run_main, spec_parser
+from unifs.cli import run_main, spec_parser, with_default_spec
 from unifs.config import load_spec
 
 from .experts import make_expert
@@ -39,17 +39,12 @@ def run(env, seed: int, noise: float, render_every: int) -> tuple[bool, int, int
     return bool(info["success"]), env.t, renders
 
 
-def with_base_spec(argv: list[str]) -> list[str]:
-    """`task=lift ...` (no experiment file first) means experiments/unifs.yaml plus those overrides."""
-    return ["unifs", *argv] if argv and "=" in argv[0] and not os.path.exists(argv[0]) else argv
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     parser = spec_parser("python -m unifs.envs.bench", "Expert success rate and env steps/s of a spec's task. "
                          "EXPERIMENT may be left out (first argument an override): experiments/unifs.yaml.")
     parser.add_argument("--episodes", type=int, default=20)
     parser.add_argument("--render-every", type=int, default=0, help="render cameras every N steps; 0 = never")
-    args = parser.parse_args(with_base_spec(list(sys.argv[1:] if argv is None else argv)))
+    args = parser.parse_args(with_default_spec(sys.argv[1:] if argv is None else argv))
     spec = load_spec(args.experiment, args.overrides)
     env = make_env(spec.task)
     successes, steps, renders, lengths = 0, 0, 0, []
