@@ -16,7 +16,7 @@ from typing import Sequence
 from unifs.cli import run_main
 from unifs.sweep.aggregate import write_results
 from unifs.sweep.expand import load_sweep
-from unifs.sweep.launch import LocalLauncher, SlurmLauncher
+from unifs.sweep.launch import launcher_of
 from unifs.sweep.plan import Job, describe, jobs_of, plan_rows
 
 
@@ -36,12 +36,6 @@ class Progress:
         status = "ok" if rc == 0 else f"FAILED (exit {rc}), log: {job.log}"
         print(f"[{self.finished}/{self.total}] {job.kind} {job.name}: {status} in {seconds:.0f} s; "
               f"ETA for the rest {eta / 60:.1f} min", flush=True)
-
-
-def launcher_of(name: str, jobs: int, settings: dict, out_dir: Path):
-    if name == "slurm":
-        return SlurmLauncher(settings.get("slurm") or {}, out_dir / "slurm")
-    return LocalLauncher(jobs)
 
 
 def run_analysis(out_dir: Path, rows: list[dict]) -> None:
@@ -75,8 +69,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     out_dir = Path(args.out) / sweep.name
     out_dir.mkdir(parents=True, exist_ok=True)
-    settings = sweep.launcher
-    launcher = launcher_of(args.launcher or settings.get("kind", "local"), args.jobs or settings.get("jobs", 1), settings, out_dir)
+    launcher = launcher_of(sweep.launcher, args.launcher, args.jobs, out_dir)
     todo_train = [j for j in trains if not j.done]
     progress = Progress(len(todo_train) + sum(not j.done for j in evals))
     launcher.run(todo_train, progress)

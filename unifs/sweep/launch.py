@@ -1,8 +1,19 @@
-"""Launchers: run job commands locally (N at a time) or on Slurm through submitit."""
+"""Launchers: run job commands locally (N at a time) or on Slurm through submitit.
+
+    launcher:
+      kind: slurm                  # or local (default); --launcher on the command line wins
+      jobs: 2                      # local: jobs at once
+      slurm: {partition: gpu, time_min: 240, gpus_per_node: 1, cpus_per_task: 8, mem_gb: 32, account: lab}
+
+`launcher.slurm.cluster: local` runs the same submitit jobs as processes on this machine (submitit's
+LocalExecutor, all at once): the Slurm path of a sweep file, tried without a cluster.
+"""
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
+import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -11,22 +22,41 @@ from typing import Any, Callable
 from unifs.config import SpecError
 from unifs.sweep.plan import Job
 
+Report = Callable[[Job, int, float], None]
+LAUNCHER_KEYS = {"kind", "jobs", "slurm"}
+KINDS = ("local", "slurm")
+# launcher.slurm key -> (submitit AutoExecutor parameter, accepted types, what the user reads)
+SLURM_KEYS = {
+    "partition": ("slurm_partition", (str,), "a partition name"),
+    "time_min": ("timeout_min", (int,), "minutes (an integer)"),
+    "gpus_per_node": ("gpus_per_node", (int,), "an integer"),
+    "cpus_per_task": ("cpus_per_task", (int,), "an integer"),
+    "mem_gb": ("mem_gb", (int, float), "a number of GB"),
+    "account": ("slurm_account", (str,), "an account name"),
+}
+CLUSTERS = ("slurm", "local")  # submitit's "debug" executor is left out: it opens pdb when a job fails
+POLL_S = 1.0  # how often finished jobs are looked for (submitit throttles its own sacct calls)
+NOT_FINISHED = 1  # the exit status reported for a job that submitit could not submit or finish
+
 
 def torchrun(job: Job) -> list[str]:
-    """A training with train.gpus > 1 starts under torchrun."""
+    """A training with train.gpus > 1 starts under torchrun, one process per GPU."""
     if job.kind != "train" or job.gpus <= 1:
         return job.command
-    return [job.command[0], "-m", "torch.distributed.run", f"--nproc_per_node={job.gpus}", *job.command[2:]]
+    python, _, module, *args = job.command  # [python, -m, unifs.train, ...]
+    # --standalone: a free local port for the rendezvous, so parallel jobs on one node do not collide
+    return [python, "-m", "torch.distributed.run", "--standalone", f"--nproc_per_node={job.gpus}",
+            "-m", module, *args]
 
 
-def run_logged(command: list[str], log_path, threads: int) -> int:
+def run_logged(command: list[str], log_path: Path, threads: int, cwd: str | None = None) -> int:
     log_path.parent.mkdir(parents=True, exist_ok=True)
     env = dict(os.environ)
     env.setdefault("OMP_NUM_THREADS", str(threads))  # N parallel jobs share the cores
     with open(log_path, "a") as log:
         log.write(f"\n$ {' '.join(command)}\n")
         log.flush()
-        return subprocess.run(command, stdout=log, stderr=subprocess.STDOUT, env=env).returncode
+        return subprocess.run(command, stdout=log, stderr=subprocess.STDOUT, env=env, cwd=cwd).returncode
 
 
 class LocalLauncher:
@@ -34,7 +64,7 @@ class LocalLauncher:
         self.jobs = max(1, jobs)
         self.threads = max(1, (os.cpu_count() or 1) // self.jobs)
 
-    def run(self, jobs: list[Job], report: Callable[[Job, int, float], None]) -> None:
+    def run(self, jobs: list[Job], report: Report) -> None:
         def one(job: Job) -> None:
             t0 = time.time()
             rc = run_logged(torchrun(job), job.log, self.threads)
@@ -44,32 +74,128 @@ class LocalLauncher:
             list(pool.map(one, jobs))
 
 
-def run_in_subprocess(command: list[str], log_path: str) -> int:
-    """What a Slurm job executes (must be importable, hence top level)."""
-    return run_logged(command, Path(log_path), int(os.environ.get("SLURM_CPUS_PER_TASK", "1")))
+def run_in_subprocess(command: list[str], log_path: str, cwd: str) -> int:
+    """What a Slurm job executes (must be importable, hence top level): the command, logged."""
+    return run_logged(command, Path(log_path), int(os.environ.get("SLURM_CPUS_PER_TASK", "1")), cwd)
+
+
+def import_submitit():
+    try:
+        import submitit
+    except ImportError:
+        raise SpecError("--launcher slurm needs submitit: pip install -e '.[slurm]'") from None
+    return submitit
+
+
+def slurm_parameters(settings: Any) -> dict[str, Any]:
+    """launcher.slurm of a sweep file as submitit parameters (the `cluster` key is not one)."""
+    if not isinstance(settings, dict):
+        raise SpecError(f"launcher.slurm: expected a mapping of {sorted(SLURM_KEYS)}, got {settings!r}")
+    unknown = set(settings) - set(SLURM_KEYS) - {"cluster"}
+    if unknown:
+        raise SpecError(f"launcher.slurm: unknown key(s) {sorted(unknown)}; valid: {sorted(SLURM_KEYS) + ['cluster']}")
+    params = {}
+    for key, value in settings.items():
+        if key == "cluster":
+            continue
+        name, types, expected = SLURM_KEYS[key]
+        if isinstance(value, bool) or not isinstance(value, types):
+            raise SpecError(f"launcher.slurm.{key}: expected {expected}, got {value!r}")
+        params[name] = value
+    return params
+
+
+def job_parameters(base: dict[str, Any], job: Job) -> dict[str, Any]:
+    """One job's submitit parameters: the sweep file's, its name, and a GPU per torchrun process."""
+    params = {**base, "name": f"unifs-{job.kind}-{job.run_dir.name}"}
+    if job.kind == "train" and job.gpus > 1:
+        params["gpus_per_node"] = max(job.gpus, base.get("gpus_per_node", 0))
+    return params
+
+
+def make_executor(folder: Path, cluster: str = "slurm"):
+    """submitit's executor: sbatch on a Slurm cluster, or cluster="local" for local processes."""
+    submitit = import_submitit()
+    if cluster not in CLUSTERS:
+        raise SpecError(f"launcher.slurm.cluster: {cluster!r} is not one of {list(CLUSTERS)}")
+    if cluster == "slurm" and shutil.which("srun") is None:
+        raise SpecError("--launcher slurm: no srun on PATH, this is not a Slurm machine "
+                        "(launcher.slurm.cluster: local runs the submitit jobs here)")
+    return submitit.AutoExecutor(folder=str(folder), cluster=cluster)
 
 
 class SlurmLauncher:
-    """Submits each job as a Slurm job with submitit; waits for all of them."""
+    """Submits each job as a Slurm job with submitit; waits for all of them, reporting as they finish."""
 
-    def __init__(self, settings: dict[str, Any], log_dir):
+    def __init__(self, settings: dict[str, Any], log_dir: Path):
+        self.submitit = import_submitit()
+        self.parameters = slurm_parameters(settings)
+        self.cluster = settings.get("cluster", "slurm")
+        self.folder = Path(log_dir).resolve()
+        make_executor(self.folder, self.cluster)  # a missing srun or a bad cluster fails before any job
+
+    def submit(self, job: Job):
+        """One job, on a fresh executor: update_parameters accumulates, a job must not inherit another's GPUs."""
+        executor = make_executor(self.folder, self.cluster)
+        executor.update_parameters(**job_parameters(self.parameters, job))
+        return executor.submit(run_in_subprocess, torchrun(job), str(job.log.resolve()), os.getcwd())
+
+    def run(self, jobs: list[Job], report: Report) -> None:
+        submitted: dict[str, tuple[Job, float, Any]] = {}
         try:
-            import submitit
-        except ImportError:
-            raise SpecError("--launcher slurm needs submitit: pip install submitit") from None
-        self.executor = submitit.AutoExecutor(folder=str(log_dir))
-        allowed = {"partition": "slurm_partition", "time_min": "timeout_min", "gpus_per_node": "gpus_per_node",
-                   "cpus_per_task": "cpus_per_task", "mem_gb": "mem_gb", "account": "slurm_account"}
-        unknown = set(settings) - set(allowed)
-        if unknown:
-            raise SpecError(f"launcher.slurm: unknown key(s) {sorted(unknown)}; valid: {sorted(allowed)}")
-        self.settings = {allowed[k]: v for k, v in settings.items()}
+            for job in jobs:
+                self.submit_or_report(job, submitted, report)
+            handles = [handle for _, _, handle in submitted.values()]
+            for handle in self.submitit.helpers.as_completed(handles, poll_frequency=POLL_S):
+                job, t0, _ = submitted[handle.job_id]
+                report(job, self.outcome(job, handle), time.time() - t0)
+        except KeyboardInterrupt:  # Ctrl-C stops the sweep's jobs, as it does locally; a rerun resumes them
+            for _, _, handle in submitted.values():
+                if not handle.done():
+                    handle.cancel(check=False)
+            raise
 
-    def run(self, jobs: list[Job], report: Callable[[Job, int, float], None]) -> None:
-        submitted = []
-        for job in jobs:
-            gpus = max(job.gpus, self.settings.get("gpus_per_node", 0)) if job.kind == "train" else self.settings.get("gpus_per_node", 0)
-            self.executor.update_parameters(**{**self.settings, "gpus_per_node": gpus}, name=f"unifs-{job.kind}")
-            submitted.append((job, time.time(), self.executor.submit(run_in_subprocess, torchrun(job), str(job.log))))
-        for job, t0, handle in submitted:
-            report(job, handle.result(), time.time() - t0)
+    def submit_or_report(self, job: Job, submitted: dict, report: Report) -> None:
+        errors = self.submitit.core.utils
+        t0 = time.time()
+        try:
+            handle = self.submit(job)
+        except (errors.FailedJobError, errors.FailedSubmissionError) as err:  # e.g. sbatch refused it
+            report(job, not_finished(job, f"submission failed: {err}"), time.time() - t0)
+            return
+        submitted[handle.job_id] = (job, t0, handle)
+
+    def outcome(self, job: Job, handle) -> int:
+        """The command's exit status, or NOT_FINISHED when the job died, timed out or was cancelled."""
+        try:
+            return handle.result()
+        except self.submitit.core.utils.UncompletedJobError as err:
+            return not_finished(job, f"submitit job {handle.job_id} did not finish (submitit logs: "
+                                     f"{handle.paths.stdout}, {handle.paths.stderr}):\n{err}")
+
+
+def not_finished(job: Job, why: str) -> int:
+    """Say why in the job's log (what the failure report points to) and on stderr."""
+    job.log.parent.mkdir(parents=True, exist_ok=True)
+    with open(job.log, "a") as log:
+        log.write(f"\n[unifs.sweep] {why}\n")
+    print(f"{job.kind} {job.name}: {why.splitlines()[0]}", file=sys.stderr, flush=True)
+    return NOT_FINISHED
+
+
+def launcher_of(settings: Any, kind: str | None, jobs: int | None, out_dir: Path):
+    """The launcher a sweep file's `launcher:` section and the command line ask for."""
+    if not isinstance(settings, dict):
+        raise SpecError(f"launcher: expected a mapping of {sorted(LAUNCHER_KEYS)}, got {settings!r}")
+    unknown = set(settings) - LAUNCHER_KEYS
+    if unknown:
+        raise SpecError(f"launcher: unknown key(s) {sorted(unknown)}; valid: {sorted(LAUNCHER_KEYS)}")
+    kind = kind or settings.get("kind", "local")
+    if kind not in KINDS:
+        raise SpecError(f"launcher.kind: {kind!r} is not one of {list(KINDS)}")
+    if kind == "slurm":
+        return SlurmLauncher(settings.get("slurm") or {}, out_dir / "slurm")
+    jobs = jobs or settings.get("jobs", 1)
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise SpecError(f"launcher.jobs: expected a positive integer, got {jobs!r}")
+    return LocalLauncher(jobs)

@@ -1,0 +1,176 @@
+"""The Slurm launcher without a cluster: sbatch scripts from the sweep file's settings (a stand-in
+sbatch captures them), jobs run through submitit's LocalExecutor, failures reported like the local
+launcher's; and the torchrun command of a multi-GPU training."""
+from __future__ import annotations
+
+import csv
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+from test_sweep_run import MICRO, demos, sweep_cmd  # noqa: F401  (demos: the micro demo file fixture)
+
+from unifs.config import SpecError
+from unifs.sweep.expand import load_sweep
+from unifs.sweep.launch import SlurmLauncher, launcher_of, torchrun
+from unifs.sweep.plan import Job, jobs_of, plan_rows
+
+ROOT = Path(__file__).resolve().parents[1]
+BASE = ROOT / "experiments" / "unifs.yaml"
+SETTINGS = {"partition": "gpu", "time_min": 240, "gpus_per_node": 1, "cpus_per_task": 8, "mem_gb": 32,
+            "account": "lab"}
+
+
+def job(tmp_path: Path, name: str, command: list[str], kind: str = "eval", gpus: int = 1) -> Job:
+    run_dir = tmp_path / "runs" / name
+    return Job(kind=kind, name=name, command=command, run_dir=run_dir, log=run_dir / f"{kind}.out", done=False,
+               gpus=gpus)
+
+
+def python(code: str) -> list[str]:
+    return [sys.executable, "-c", code]
+
+
+@pytest.fixture
+def fake_slurm(tmp_path, monkeypatch) -> Path:
+    """srun and sbatch stand-ins on PATH: sbatch keeps each script it is given and answers with a job id.
+    SBATCH_FAIL set makes it refuse, as sbatch does a bad partition."""
+    bin_dir, scripts = tmp_path / "bin", tmp_path / "sbatch_scripts"
+    bin_dir.mkdir()
+    scripts.mkdir()
+    (bin_dir / "srun").write_text("#!/bin/sh\nexit 0\n")
+    (bin_dir / "sbatch").write_text(
+        "#!/bin/sh\n"
+        'if [ -n "$SBATCH_FAIL" ]; then echo "$SBATCH_FAIL" >&2; exit 1; fi\n'
+        f'n=$(ls {scripts} | wc -l); cp "$1" {scripts}/$n.sh; echo "Submitted batch job $((4200 + n))"\n')
+    for tool in ("srun", "sbatch"):
+        (bin_dir / tool).chmod(0o755)
+    monkeypatch.setenv("PATH", f"{bin_dir}:{os.environ['PATH']}")
+    return scripts
+
+
+def sbatch_flags(script: Path) -> dict[str, str]:
+    lines = [ln[len("#SBATCH --"):] for ln in script.read_text().splitlines() if ln.startswith("#SBATCH --")]
+    return dict(ln.split("=", 1) if "=" in ln else (ln, "") for ln in lines)
+
+
+def test_multi_gpu_training_starts_under_torchrun(tmp_path):
+    from torch.distributed.run import get_args_parser
+
+    path = tmp_path / "s.yaml"
+    path.write_text(yaml.safe_dump({"base": str(BASE), "overrides": ["train.gpus=2"]}))
+    sweep = load_sweep(path)
+    trains, evals = jobs_of(sweep, plan_rows(sweep, tmp_path / "runs"))
+    command = torchrun(trains[0])
+    assert command[:3] == [sys.executable, "-m", "torch.distributed.run"]
+    args = get_args_parser().parse_args(command[3:])  # what torchrun itself makes of the command line
+    assert (args.nproc_per_node, args.standalone, args.module) == ("2", True, True)
+    assert args.training_script == "unifs.train"
+    assert args.training_script_args == trains[0].command[3:]
+    assert torchrun(evals[0]) == evals[0].command  # evaluation: one process
+    single = job(tmp_path, "one", [sys.executable, "-m", "unifs.train", str(BASE)], kind="train", gpus=1)
+    assert torchrun(single) == single.command
+
+
+def test_sweep_file_settings_reach_the_sbatch_script(tmp_path, fake_slurm):
+    launcher = SlurmLauncher(SETTINGS, tmp_path / "slurm")
+    train = job(tmp_path, "abc123", [sys.executable, "-m", "unifs.train", str(BASE)], kind="train", gpus=2)
+    handles = [launcher.submit(train), launcher.submit(job(tmp_path, "abc123", python("pass")))]
+    assert [h.job_id for h in handles] == ["4200", "4201"]
+    train_flags, eval_flags = (sbatch_flags(fake_slurm / f"{n}.sh") for n in (0, 1))
+    expected = {"partition": "gpu", "time": "240", "cpus-per-task": "8", "mem": "32GB", "account": "lab"}
+    assert expected.items() <= train_flags.items() and expected.items() <= eval_flags.items()
+    assert train_flags["job-name"] == "unifs-train-abc123" and eval_flags["job-name"] == "unifs-eval-abc123"
+    assert train_flags["gpus-per-node"] == "2"  # one GPU per torchrun process
+    assert eval_flags["gpus-per-node"] == "1"  # the sweep file's: the training's GPUs do not stick
+    command, log, cwd = handles[0].submission().args
+    assert command == torchrun(train) and log == str(train.log.resolve()) and cwd == str(Path.cwd())
+
+
+def test_no_gpus_asked_when_the_sweep_file_names_none(tmp_path, fake_slurm):
+    SlurmLauncher({"partition": "cpu"}, tmp_path / "slurm").submit(job(tmp_path, "e", python("pass")))
+    assert "gpus-per-node" not in sbatch_flags(fake_slurm / "0.sh")
+
+
+def test_a_refused_submission_is_reported_and_the_others_still_go(tmp_path, fake_slurm, monkeypatch, capsys):
+    monkeypatch.setenv("SBATCH_FAIL", "sbatch: error: invalid partition specified: nope")
+    jobs = [job(tmp_path, name, python("pass")) for name in ("a", "b")]
+    reported = []
+    SlurmLauncher({"partition": "nope"}, tmp_path / "slurm").run(jobs, lambda j, rc, s: reported.append((j.name, rc)))
+    assert reported == [("a", 1), ("b", 1)]
+    assert "invalid partition specified: nope" in jobs[0].log.read_text()
+    assert "submission failed" in capsys.readouterr().err
+
+
+def test_local_cluster_runs_the_jobs_and_reports_each_failure(tmp_path):
+    jobs = [job(tmp_path, "ok", python("print('hello from a job')")),
+            job(tmp_path, "exit3", python("import sys; sys.exit(3)")),
+            job(tmp_path, "lost", ["/nonexistent/python", "-c", "pass"])]  # the submitit job itself raises
+    reported = {}
+    SlurmLauncher({"cluster": "local", "time_min": 2}, tmp_path / "slurm").run(
+        jobs, lambda j, rc, s: reported.update({j.name: rc}))
+    assert reported == {"ok": 0, "exit3": 3, "lost": 1}
+    assert "hello from a job" in jobs[0].log.read_text()
+    lost = jobs[2].log.read_text()
+    assert "did not finish" in lost and "submitit logs:" in lost and "_log.err" in lost
+
+
+def test_ctrl_c_cancels_the_jobs_still_running(tmp_path):
+    pid_file = tmp_path / "sleeper.pid"
+    sleeper = job(tmp_path, "sleeper", python(f"import os, time; open({str(pid_file)!r}, 'w').write(str(os.getpid())); "
+                                              "time.sleep(60)"))
+    quick = job(tmp_path, "quick", python(f"import os, time\nwhile not os.path.exists({str(pid_file)!r}): time.sleep(0.1)"))
+
+    def interrupt(j: Job, rc: int, seconds: float) -> None:
+        raise KeyboardInterrupt  # as Ctrl-C in the runner while it waits
+
+    with pytest.raises(KeyboardInterrupt):
+        SlurmLauncher({"cluster": "local", "time_min": 2}, tmp_path / "slurm").run([sleeper, quick], interrupt)
+    pid = int(pid_file.read_text())
+    deadline = time.time() + 20
+    while alive(pid) and time.time() < deadline:
+        time.sleep(0.2)
+    assert not alive(pid), "the running job was left running"
+
+
+def alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+def test_bad_launcher_settings_name_the_key_and_value(tmp_path, fake_slurm, monkeypatch):
+    cases = [({"kind": "slrum"}, r"launcher.kind: 'slrum'"),
+             ({"kind": "slurm", "slurm": {"partiton": "gpu"}}, r"unknown key\(s\) \['partiton'\]"),
+             ({"kind": "slurm", "slurm": {"time_min": "4h"}}, r"launcher.slurm.time_min: expected minutes.*'4h'"),
+             ({"kind": "slurm", "slurm": {"cluster": "debug"}}, r"launcher.slurm.cluster: 'debug'"),
+             ({"jobs": 0}, r"launcher.jobs: expected a positive integer, got 0"),
+             ({"job": 2}, r"launcher: unknown key\(s\) \['job'\]")]
+    for settings, message in cases:
+        with pytest.raises(SpecError, match=message):
+            launcher_of(settings, None, None, tmp_path)
+    monkeypatch.setenv("PATH", "/usr/bin:/bin")  # no srun: not a Slurm machine
+    with pytest.raises(SpecError, match="no srun on PATH"):
+        launcher_of({}, "slurm", None, tmp_path)
+
+
+def test_sweep_through_submitit_trains_evaluates_and_reports_a_failed_row(demos, tmp_path):  # noqa: F811
+    path = tmp_path / "mini.yaml"
+    path.write_text(yaml.safe_dump({
+        "name": "mini", "base": str(BASE), "overrides": MICRO + [f"data.path={demos}"],
+        "grid": {"row": {"broken": ["data.num_demos=99"], "fine": []}},  # the file has 2 demos
+        "launcher": {"slurm": {"cluster": "local", "time_min": 10}}}, sort_keys=False))
+    proc = subprocess.run(sweep_cmd(path, tmp_path) + ["--launcher", "slurm"], cwd=ROOT, capture_output=True,
+                          text=True)
+    assert proc.returncode == 1, proc.stdout[-2000:] + proc.stderr[-2000:]
+    assert "FAILED" in proc.stdout and "train.out" in proc.stderr
+    with open(tmp_path / "out" / "mini" / "results.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert [(r["row"], r["episodes"]) for r in rows] == [("fine", "1")]
+    assert list((tmp_path / "out" / "mini" / "slurm").glob("*_result.pkl"))  # it did go through submitit
