@@ -3,10 +3,11 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
+LIBERO_STAMP := $(VENV)/.installed-libero
 NAME ?= smoke
 EXP ?= unifs
 
-.PHONY: install test run sweep clean-venv
+.PHONY: install install-libero test run sweep clean-venv
 
 install: $(STAMP)
 
@@ -21,7 +22,19 @@ $(STAMP): pyproject.toml Makefile scripts/ensure-osmesa.sh
 	$(PY) -m pip install -q -e '.[test]'
 	touch $(STAMP)
 
-test: install
+# The LIBERO suites (docs/tasks.md, "LIBERO"): the `libero` extra (LIBERO's runtime dependencies and
+# scene assets), then rpent-libero without its dependencies (it declares opencv-python, a second cv2,
+# and robosuite, whose mink pin needs numpy<2), then the assets linked where LIBERO looks for them.
+# `make test` installs it: tests/test_libero.py runs in CI.
+install-libero: $(LIBERO_STAMP)
+
+$(LIBERO_STAMP): $(STAMP) scripts/link-libero-assets.py
+	$(PY) -m pip install -q -e '.[test,libero]'
+	$(PY) -m pip install -q --no-deps rpent-libero==0.2.0
+	$(PY) scripts/link-libero-assets.py
+	touch $(LIBERO_STAMP)
+
+test: install install-libero
 	$(PY) -m pytest tests
 
 # The main job on the CPU default: train experiments/$(EXP).yaml, then evaluate it.

@@ -239,7 +239,7 @@ def test_training_hash_ignores_eval_run_and_labels_but_not_training_fields():
         assert training_hash(load_spec(UNIFS, [ov])) != base, ov
     assert training_hash(load_spec(UNIFS)) == base  # stable across loads
     diff = training_diff(load_spec(UNIFS), load_spec(UNIFS, ["train.steps=1", "eval.episodes=2"]))
-    assert diff == ["train.steps: 2600 -> 1"]
+    assert diff == ["train.steps: 5000 -> 1"]
 
 
 def test_shipped_experiments_compose():

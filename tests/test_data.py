@@ -63,8 +63,9 @@ def write_libero(path, lengths, size=16) -> list[dict]:
             g.create_dataset("rewards", data=np.zeros(T, np.uint8))
             g.create_dataset("dones", data=np.zeros(T, np.uint8))
             obs = g.create_group("obs")
-            obs.create_dataset("agentview_rgb", data=d["img"][:, ::-1])  # stored as MuJoCo renders (bottom-up)
-            obs.create_dataset("eye_in_hand_rgb", data=d["img"][:, ::-1])
+            # stored as MuJoCo renders; the policy sees them turned 180 degrees (LIBERO's protocol)
+            obs.create_dataset("agentview_rgb", data=d["img"][:, ::-1, ::-1])
+            obs.create_dataset("eye_in_hand_rgb", data=d["img"][:, ::-1, ::-1])
             obs.create_dataset("ee_pos", data=d["ee_pos"])
             obs.create_dataset("ee_ori", data=d["ee_ori"])
             obs.create_dataset("ee_states", data=np.concatenate([d["ee_pos"], d["ee_ori"]], 1))
@@ -101,7 +102,7 @@ def test_libero_file_loads(tmp_path):
     demos = write_libero(path, [20, 9, 14])
     ds = DemoDataset(path, CAMS, num_demos=2)
     assert len(ds) == 2 and ds.instruction == "pick up the black bowl"
-    np.testing.assert_array_equal(ds.images(1, np.array([2, 4]))[:, 0], demos[1]["img"][[2, 4]])  # flipped upright
+    np.testing.assert_array_equal(ds.images(1, np.array([2, 4]))[:, 0], demos[1]["img"][[2, 4]])  # turned back 180 degrees
     np.testing.assert_allclose(ds.proprio(0, np.arange(20))[:, 3:6], demos[0]["ee_ori"], rtol=1e-6)
     norm = load_normalizer(path)  # no stored stats: computed from the actions
     assert norm.q01.shape == (7,) and not norm.mask[6]
@@ -227,3 +228,22 @@ def test_loader_batch_and_chunks(tmp_path):
     np.testing.assert_array_equal(chunk[0, :3], eps[1].actions[3:6].astype(np.float32))
     np.testing.assert_array_equal(chunk[0, 3:], np.repeat(eps[1].actions[5:6].astype(np.float32), 5, 0))
     np.testing.assert_array_equal(chunk[1], np.repeat(eps[1].actions[5:6].astype(np.float32), 8, 0))
+
+
+def test_random_shift_moves_each_trajectory_and_camera_as_one():
+    from unifs.data.augment import random_shift
+
+    rng = np.random.default_rng(0)
+    images = rng.integers(0, 256, size=(3, 4, 2, 16, 16, 3), dtype=np.uint8)
+    shifted = random_shift(images, np.random.default_rng(1), pad=2)
+    assert shifted.shape == images.shape and shifted.dtype == np.uint8
+    padded = np.pad(images, ((0, 0), (0, 0), (0, 0), (2, 2), (2, 2), (0, 0)), mode="edge")
+    for b in range(3):
+        for c in range(2):
+            # one offset explains all K' samples of this trajectory and camera
+            matches = [(dy, dx) for dy in range(5) for dx in range(5)
+                       if np.array_equal(padded[b, :, c, dy : dy + 16, dx : dx + 16], shifted[b, :, c])]
+            assert len(matches) == 1
+    assert not np.array_equal(shifted, images)
+    assert np.array_equal(random_shift(images, np.random.default_rng(1), pad=2), shifted)  # seeded
+    assert random_shift(images, rng, pad=0) is images

@@ -146,6 +146,35 @@ def test_last_hidden_exposes_every_layer():
     assert hidden["llm.2"].shape == (20, 32)
 
 
+def test_pool_grid_averages_each_cameras_patch_blocks():
+    from unifs.model.policy import pool_grid
+
+    grid = torch.arange(2 * 16, dtype=torch.float32).reshape(1, 2 * 16, 1)  # 2 cameras, 4 x 4 patches, width 1
+    pooled = pool_grid(grid, cams=2, factor=2)
+    assert pooled.shape == (1, 8, 1)
+    assert pooled[0, :4, 0].tolist() == [2.5, 4.5, 10.5, 12.5]  # camera 0: mean of each 2 x 2 block
+    assert pooled[0, 4, 0].item() == 16 + 2.5
+    assert pool_grid(grid, cams=2, factor=1) is grid
+
+
+def test_pooled_llm_input_keeps_train_infer_exactness():
+    spec = micro_spec()
+    spec.model.llm_image_pool = 2  # 2 x 2 grid -> 1 token per camera in the LLM
+    spec.validate()
+    torch.manual_seed(0)
+    policy = build_policy(spec)
+    obs = temporal_batch(policy, k=8)
+    with torch.no_grad():
+        chunks = policy.forward_train(obs)[-1][0]
+    engine = InferenceEngine(policy, policy.intervals)
+    torch.testing.assert_close(step_through(engine, obs), chunks, rtol=0, atol=1e-5)
+    assert engine.last_hidden["llm.2"].shape == (2 + 8 + 4, 32)  # [2 pooled image, 8 text, 4 queries]
+    assert engine.last_hidden["vision.3"].shape == (8, 64)  # the expert still reads every patch
+    spec.model.llm_image_pool = 3
+    with pytest.raises(SpecError, match="llm_image_pool=3"):
+        spec.validate()
+
+
 def test_one_tower_and_any_image_size():
     policy = micro_policy(one_tower=True)
     assert list(policy.towers) == ["dinov2"]

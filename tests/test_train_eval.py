@@ -6,6 +6,7 @@ import json
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -14,7 +15,7 @@ import torch
 from unifs.config import SpecError, load_spec
 from unifs.data import ensure_dataset
 from unifs.evaluate.runner import evaluate
-from unifs.runs import CHECKPOINT, claim_run_dir
+from unifs.runs import CHECKPOINT, claim_run_dir, training_lock
 from unifs.train import loop
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -67,9 +68,58 @@ def test_interrupted_training_resumes_to_the_same_weights(demos, tmp_path, monke
     cut = train_run(spec_for(demos, tmp_path / "cut", "train.steps=6", "train.checkpoint_every=100"))
     a, b = weights(whole), weights(cut)
     assert all(torch.equal(a[k], b[k]) for k in a), "resumed run diverged from the uninterrupted one"
+    ema_a, ema_b = (torch.load(r / CHECKPOINT, weights_only=False)["ema"] for r in (whole, cut))
+    assert all(torch.equal(ema_a[k], ema_b[k]) for k in ema_a), "the weight average did not resume exactly"
     assert [r["step"] for r in log_rows(cut)] == ["1", "2", "3", "4", "5", "6"]
     assert [r["loss"] for r in log_rows(cut)] == [r["loss"] for r in log_rows(whole)]
     assert set(log_rows(cut)[0]) >= {"step", "loss", "level_0", "level_4", "lr", "step_s", "samples_per_s"}
+
+
+def test_snapshots_hold_the_ema_weights_and_evaluate_by_name(demos, tmp_path):
+    run_dir = train_run(spec_for(demos, tmp_path / "snap", "train.steps=4", "train.snapshot_every=2", "train.ema_decay=0.5"))
+    ckpt = torch.load(run_dir / CHECKPOINT, weights_only=False)
+    assert ckpt["train_seconds"] > 0 and set(ckpt["ema"]) == set(ckpt["model"])
+    assert any(not torch.equal(ckpt["ema"][k], ckpt["model"][k]) for k in ckpt["model"])
+    snaps = sorted(p.name for p in (run_dir / "snapshots").glob("*.pt"))
+    assert snaps == ["step_000002.pt", "step_000004.pt"]
+    last = torch.load(run_dir / "snapshots" / snaps[-1], weights_only=False)
+    assert last["step"] == 4 and all(torch.equal(last["ema"][k], ckpt["ema"][k]) for k in ckpt["ema"])
+    out = evaluate(load_spec(run_dir, ["eval.episodes=1", "eval.max_steps=8", "eval.weights=snapshots/step_000002.pt"]), run_dir)
+    assert out.name.endswith("-step_000002")
+    report = json.loads((out / "eval.json").read_text())
+    assert report["weights"]["step"] == 2 and report["weights"]["ema"] and report["weights"]["train_seconds"] > 0
+    with pytest.raises(SpecError, match="eval.weights='snapshots/nope.pt' names no file"):
+        evaluate(load_spec(run_dir, ["eval.weights=snapshots/nope.pt"]), run_dir)
+
+
+def test_sigterm_saves_a_checkpoint_and_the_run_resumes(demos, tmp_path):
+    run = tmp_path / "term"
+    cmd = [sys.executable, "-m", "unifs.train", "experiments/unifs.yaml", *MICRO, f"data.path={demos}", f"run.dir={run}",
+           "train.steps=100000", "train.checkpoint_every=100000"]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        while not ((run / "train_log.csv").is_file() and len(log_rows(run)) >= 2) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        proc.terminate()  # SIGTERM, as kill and Slurm send
+        _, err = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, err[-2000:]
+    step = torch.load(run / CHECKPOINT, weights_only=False)["step"]
+    assert 2 <= step < 100000 and f"checkpoint saved at step {step}" in err
+    with training_lock(run):  # the lock file stays, the process's flock went with it
+        pass
+
+
+def test_a_run_dir_in_training_is_refused_to_a_second_process(demos, tmp_path):
+    spec = spec_for(demos, tmp_path / "busy", "train.steps=2")
+    run_dir = claim_run_dir(spec)
+    with training_lock(run_dir):
+        code = f"from pathlib import Path\nfrom unifs.runs import training_lock\nwith training_lock(Path({str(run_dir)!r})): pass"
+        proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
+        assert proc.returncode != 0 and f"is being trained by another process (pid {os.getpid()})" in proc.stderr
+    loop.train(spec, run_dir)  # released: trains
 
 
 def test_run_dir_with_other_training_spec_is_refused_with_a_diff(demos, tmp_path):
@@ -104,7 +154,7 @@ EVAL_KEYS = {"success_rate", "per_episode", "per_task", "latency_ms", "theoretic
 
 def test_evaluation_writes_every_field_and_repeats_exactly(demos, tmp_path):
     run_dir = train_run(spec_for(demos, tmp_path / "ev", "train.steps=2"))
-    overrides = ["eval.episodes=2", "eval.max_steps=24", "eval.schedule=ratio_4x"]
+    overrides = ["eval.episodes=2", "eval.max_steps=24", "eval.schedule=ratio_4x", "eval.exec_horizon=8"]
     first = evaluate(load_spec(run_dir, overrides + ["eval.videos=1"]), run_dir)
     videos = list((first / "videos").glob("*.mp4"))
     assert len(videos) == 1 and videos[0].stat().st_size > 1000 and "episode_000_" in videos[0].name

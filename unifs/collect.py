@@ -28,7 +28,7 @@ from unifs.config import Spec, SpecError, load_spec
 from unifs.data.layout import UPRIGHT, demo_names, write_episode
 from unifs.data.normalize import ActionNormalizer
 from unifs.data.settings import collect_settings, fingerprint
-from unifs.envs import TaskEnv, make_env
+from unifs.envs import TaskEnv, make_env, task_info
 from unifs.envs.rollout import expert_episode
 
 def output_path(spec: Spec) -> Path:
@@ -170,6 +170,9 @@ def check_existing(out: Path, spec: Spec) -> None:
 def collect(spec: Spec, out: Path | None = None) -> Path:
     """Collect `spec.collect.episodes` successful demos into `out` (default: output_path(spec))."""
     out = Path(out or output_path(spec))
+    if not task_info(spec.task.name).expert:
+        raise SpecError(f"{out}: no such demo file, and task {spec.task.name} has no scripted expert to collect one; "
+                        "download LIBERO's demo files (docs/tasks.md, LIBERO) and set data.path to one")
     if spec.collect.episodes < 1:
         raise SpecError(f"collect.episodes={spec.collect.episodes}: must be >= 1")
     if out.exists():

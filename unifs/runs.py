@@ -1,7 +1,11 @@
 """Run directories: where a trained run lives, its saved spec, and refusing a conflicting reuse."""
 from __future__ import annotations
 
+import fcntl
+import os
+from contextlib import contextmanager
 from pathlib import Path
+from typing import Iterator
 
 from unifs.atomic import atomic_write_text
 from unifs.config import Spec, SpecError, dump_spec, load_spec, training_diff, training_hash
@@ -11,6 +15,51 @@ CHECKPOINT = "checkpoint.pt"
 NORMALIZATION = "normalization.json"
 TRAIN_LOG = "train_log.csv"
 TRAINED = "trained.json"  # written when training reached train.steps
+SNAPSHOTS = "snapshots"
+LOCK = ".train.lock"  # held (flock) by the process training the run
+
+
+@contextmanager
+def training_lock(run_dir: Path) -> Iterator[None]:
+    """Refuse a second process training the same run directory at the same time: both would
+    write one checkpoint and log. The lock is released when the process ends, however it ends."""
+    from unifs.cli import RunFailed
+
+    handle = open(run_dir / LOCK, "a+")
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        handle.seek(0)
+        owner = handle.read().strip() or "?"
+        handle.close()
+        raise RunFailed(f"{run_dir} is being trained by another process (pid {owner}); wait for it, or stop it "
+                        "(kill sends SIGTERM: it saves a checkpoint) and run the command again to resume") from None
+    handle.truncate(0)
+    handle.write(str(os.getpid()))
+    handle.flush()
+    try:
+        yield
+    finally:
+        fcntl.flock(handle, fcntl.LOCK_UN)
+        handle.close()
+
+
+def snapshot_path(run_dir: Path, step: int) -> Path:
+    return run_dir / SNAPSHOTS / f"step_{step:06d}.pt"
+
+
+def evaluation_weights(run_dir: Path, weights: str, device) -> dict:
+    """{"model": state dict, "step", "train_seconds", "file"} of what evaluation runs: `weights`
+    (relative to the run directory) or checkpoint.pt; a checkpoint's EMA weights when it has them."""
+    import torch
+
+    path = run_dir / (weights or CHECKPOINT)
+    if not path.is_file():
+        hint = "train it first with python -m unifs.train" if not weights else f"eval.weights={weights!r} names no file there"
+        raise SpecError(f"{run_dir}: no {path.relative_to(run_dir)}; {hint}", "eval.weights" if weights else "")
+    ckpt = torch.load(path, map_location=device, weights_only=False)
+    return {"model": ckpt["ema"] if "ema" in ckpt else ckpt["model"], "step": ckpt.get("step"), "train_seconds": ckpt.get("train_seconds"),
+            "file": str(path.relative_to(run_dir)), "ema": "ema" in ckpt}
 
 
 def is_trained(run_dir: Path) -> bool:

@@ -31,6 +31,9 @@ model:
   expert:
     num_heads: 4
     intermediate_size: 256
+  # the LLM reads each camera's 8 x 8 patch grid pooled to 4 x 4 (32 image tokens instead of 128:
+  # the LLM was 56 % of the FLOPs); the expert still reads the full grid from the vision latents
+  llm_image_pool: 2
   latents: [vision.1, vision.2, vision.3, llm.0, llm.1, llm.2, llm.3]
   num_action_queries: 8
   chunk_size: 8

@@ -2,3 +2,8 @@
 task:
   name: lift
   horizon: 150
+# Predict every 4 env steps (the paper: 8). Training positions are W / K' apart: the paper's
+# W_max = 128 over K' = 16 gives 8 = its exec horizon; Lift demos are ~49 steps, so ~3 here, and
+# executing 8 steps per chunk would leave each cached group twice as stale as in training.
+eval:
+  exec_horizon: 4

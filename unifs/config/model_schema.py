@@ -59,6 +59,10 @@ class ModelConfig:
         ["vision.1", "vision.2", "vision.3", "llm.0", "llm.1", "llm.2", "llm.3"],
         "latent vectors read by the expert, shallow to deep: 'vision.L' or 'llm.L' (one expert block each)",
     )
+    llm_image_pool: int = knob(
+        1, "average-pool each camera's patch grid by this factor before the LLM (the expert still reads "
+        "the full grid from the vision latents); 1 = every patch, as in the paper",
+    )
     num_action_queries: int = knob(8, "learned ActionQuery tokens appended to the LLM input")
     chunk_size: int = knob(8, "actions predicted per chunk (T)")
     action_dim: int = knob(7, "action dimension (D)")
@@ -104,6 +108,10 @@ class ModelConfig:
 
     def _validate_shapes(self, path: str) -> None:
         grids = {n: self.image_size // t.patch_size for n, t in self.towers().items()}
+        pool = self.llm_image_pool
+        if pool < 1 or any(g % pool for g in grids.values()):
+            raise SpecError(f"{path}.llm_image_pool={pool}: must be >= 1 and divide the patch grid side {sorted(set(grids.values()))}",
+                            f"{path}.llm_image_pool")
         if len(set(grids.values())) > 1:
             raise SpecError(
                 f"{path}: the towers' patch grids differ ({grids}); channel concatenation per patch needs "

@@ -34,7 +34,7 @@ class ComponentsConfig:
 class TrainConfig:
     """Optimisation."""
 
-    steps: int = knob(2600, "optimizer steps (the CPU default: about 28 min on 2 cores, docs/benchmarks.md)")
+    steps: int = knob(5000, "optimizer steps (the CPU default: about 30 min on 2 cores, docs/benchmarks.md)")
     trajectories_per_batch: int = knob(2, "trajectories per global batch (batch = this x data.samples_per_traj)")
     lr: float = knob(3.0e-4, "peak learning rate (AdamW)")
     lr_schedule: str = knob("cosine", "cosine (warm-up then cosine to lr_min) | constant")
@@ -42,19 +42,28 @@ class TrainConfig:
     warmup_steps: int = knob(100, "linear warm-up steps")
     weight_decay: float = knob(0.01, "AdamW weight decay")
     grad_clip: float = knob(1.0, "max global gradient norm; 0 = off")
+    ema_decay: float = knob(
+        0.999, "exponential moving average of the weights, evaluated instead of the raw ones; decay per "
+        "step, warmed up as min(ema_decay, (1 + step) / (10 + step)); 0 = off (evaluate the raw weights)",
+    )
     seed: int = knob(0, "seed of python, numpy and torch")
     device: str = knob("auto", "auto | cpu | cuda", training=False)
     gpus: int = knob(1, "processes for torchrun (the global batch stays the same)", training=False)
     debug: bool = knob(False, "smoke mode: a few steps on tiny data")
     log_every: int = knob(25, "steps between log rows", training=False)
     checkpoint_every: int = knob(250, "steps between checkpoints", training=False)
+    snapshot_every: int = knob(
+        0, "steps between kept copies of the evaluation weights (snapshots/step_NNNNNN.pt), for a learning "
+        "curve; 0 = none", training=False,
+    )
 
 
 @dataclass
 class EvalConfig:
     """Closed-loop evaluation (never part of the training hash)."""
 
-    episodes: int = knob(50, "episodes", training=False)
+    episodes: int = knob(50, "episodes (LIBERO: episode i runs task i % 10 from initial state i // 10; 500 = all)",
+                         training=False)
     seed: int = knob(1000, "episode i uses seed + i, identical for every spec", training=False)
     exec_horizon: int = knob(8, "env steps each chunk is executed open-loop", training=False)
     max_steps: int = knob(0, "env steps per episode; 0 = task.horizon", training=False)
@@ -62,7 +71,15 @@ class EvalConfig:
     intervals: list[int] = knob([], "inference intervals; filled from `schedule`, or set directly", training=False)
     workers: int = knob(1, "parallel worker processes, one env each", training=False)
     videos: int = knob(0, "mp4 videos of the first N episodes", training=False)
-    label: str = knob("", "eval output folder name; empty = derived from schedule and exec_horizon", training=False)
+    label: str = knob("", "eval output folder name; empty = derived from schedule, exec_horizon and weights", training=False)
+    weights: str = knob(
+        "", "weights file to evaluate, relative to the run directory (e.g. snapshots/step_001000.pt); "
+        "empty = checkpoint.pt", training=False,
+    )
+    untrained: bool = knob(
+        False, "evaluate randomly initialised weights (seeded by train.seed) with an identity action normaliser "
+        "instead of a trained run: a wiring check; `python -m unifs.evaluate SPEC.yaml` sets it", training=False,
+    )
 
 
 @dataclass
@@ -104,6 +121,10 @@ class Spec:
         for key, value in positive.items():
             if value < 1:
                 raise SpecError(f"{key}={value}: must be >= 1", key)
+        if not 0 <= self.data.shift_pixels < self.task.camera_size // 2:
+            raise SpecError(f"data.shift_pixels={self.data.shift_pixels}: must be in [0, task.camera_size / 2)", "data.shift_pixels")
+        if not 0.0 <= self.train.ema_decay < 1.0:
+            raise SpecError(f"train.ema_decay={self.train.ema_decay}: must be in [0, 1)", "train.ema_decay")
         if self.eval.exec_horizon > self.model.chunk_size:
             raise SpecError(f"eval.exec_horizon={self.eval.exec_horizon} exceeds model.chunk_size={self.model.chunk_size}", "eval.exec_horizon")
 

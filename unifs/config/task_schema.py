@@ -27,6 +27,10 @@ class DataConfig:
     num_demos: int = knob(0, "demos to use (the first N); 0 = all in the file")
     window: int = knob(128, "W_max: temporal window in env steps")
     samples_per_traj: int = knob(16, "K': sorted samples drawn per trajectory window")
+    shift_pixels: int = knob(
+        0, "random-shift augmentation in training: pad by this many pixels and crop back at a random "
+        "offset, one per trajectory and camera of a batch; 0 = off",
+    )
     cache_images_mb: int = knob(1024, "hold all images in memory when they take at most this many MiB; 0 = never",
                                 training=False)
 

@@ -56,7 +56,8 @@ class DemoDataset:
         return self.images(i, np.arange(self.lengths[i]))
 
     def images(self, i: int, steps: np.ndarray) -> np.ndarray:
-        """(len(steps), n_cams, H, W, 3) uint8, upright; steps may repeat and be in any order."""
+        """(len(steps), n_cams, H, W, 3) uint8 as the policy sees them (upright; LIBERO's turned 180
+        degrees, as unifs.envs.libero_env renders); steps may repeat and be in any order."""
         steps = np.asarray(steps)
         if self._cache is not None:
             return self._cache[i][steps]
@@ -64,7 +65,7 @@ class DemoDataset:
         obs = self.file()["data"][self.names[i]]["obs"]
         views = [obs[k][unique] for k in self.image_keys]
         out = np.stack(views, axis=1)[inverse]
-        return out if self.upright else np.ascontiguousarray(out[:, :, ::-1])
+        return out if self.upright else np.ascontiguousarray(out[:, :, ::-1, ::-1])  # the LIBERO protocol's turn
 
     def proprio(self, i: int, steps: np.ndarray) -> np.ndarray:
         return self.proprios[i][np.asarray(steps)]

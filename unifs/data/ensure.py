@@ -71,4 +71,4 @@ def build_loader(spec, path: str | Path | None = None, seed: int | None = None) 
     ds = DemoDataset(path, spec.task.cameras, spec.data.num_demos, spec.data.cache_images_mb)
     sampler = TemporalBatchSampler(ds.lengths, spec.data.window, spec.data.samples_per_traj,
                                    spec.train.trajectories_per_batch, spec.train.seed if seed is None else seed)
-    return TemporalBatchLoader(ds, sampler, load_normalizer(path), spec.model.chunk_size)
+    return TemporalBatchLoader(ds, sampler, load_normalizer(path), spec.model.chunk_size, spec.data.shift_pixels)

@@ -13,6 +13,7 @@ from typing import Any, Iterator
 
 import numpy as np
 
+from .augment import random_shift
 from .dataset import DemoDataset
 from .normalize import ActionNormalizer
 from .sampler import TemporalBatchSampler
@@ -20,23 +21,28 @@ from .sampler import TemporalBatchSampler
 
 class TemporalBatchLoader:
     def __init__(self, dataset: DemoDataset, sampler: TemporalBatchSampler, normalizer: ActionNormalizer,
-                 chunk_size: int):
+                 chunk_size: int, shift_pixels: int = 0):
         if sampler.lengths != dataset.lengths:
             raise ValueError("the sampler was built for other trajectories than the dataset holds")
         self.dataset = dataset
         self.sampler = sampler
         self.normalizer = normalizer
         self.chunk_size = chunk_size
+        self.shift_pixels = shift_pixels
 
     def next_batch(self, part: slice = slice(None)) -> dict[str, Any]:
         """The next batch; `part` keeps only some of its trajectories (one process's share of a global
         batch: the sampler still draws the whole batch, so every process stays in step)."""
         demos, steps = self.sampler.sample()
+        # offsets for the whole global batch, from the sampler's (checkpointed) generator: every
+        # process draws the same ones and a resumed run the same as an uninterrupted one
+        offsets_rng = np.random.default_rng(self.sampler.rng.integers(2**63)) if self.shift_pixels else None
         demos, steps = demos[part], steps[part]
         ds = self.dataset
         chunks = np.stack([ds.chunks(d, s, self.chunk_size) for d, s in zip(demos, steps)])
+        images = np.stack([ds.images(d, s) for d, s in zip(demos, steps)])
         return {
-            "images": np.stack([ds.images(d, s) for d, s in zip(demos, steps)]),
+            "images": random_shift(images, offsets_rng, self.shift_pixels) if self.shift_pixels else images,
             "proprio": np.stack([ds.proprio(d, s) for d, s in zip(demos, steps)]),
             "actions": self.normalizer.normalize(chunks),
             "instruction": [ds.instruction] * len(demos),

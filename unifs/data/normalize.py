@@ -33,6 +33,13 @@ class ActionNormalizer:
         mask[list(keep)] = False
         return cls(np.quantile(actions, 0.01, axis=0), np.quantile(actions, 0.99, axis=0), mask)
 
+    @classmethod
+    def identity(cls, dim: int, keep: tuple[int, ...] = (6,)) -> "ActionNormalizer":
+        """q01 = -1, q99 = +1 on every dimension: actions pass through unchanged (an untrained policy's)."""
+        mask = np.ones(dim, dtype=bool)
+        mask[[k for k in keep if k < dim]] = False
+        return cls(-np.ones(dim), np.ones(dim), mask)
+
     def normalize(self, actions: np.ndarray) -> np.ndarray:
         a = np.asarray(actions, dtype=np.float32)
         span = (self.q99 - self.q01).astype(np.float32)

@@ -1,6 +1,8 @@
-"""Simulated tasks: robosuite Lift, Stack and the memory task SwapCubes, with scripted experts.
+"""Simulated tasks: robosuite Lift, Stack and the memory task SwapCubes, with scripted experts;
+the LIBERO suites (libero_env, with the LIBERO extra) behind the same interface.
 
     env = make_env(spec.task); obs = env.reset(seed=0); obs, r, done, info = env.step(a, render=False)
+    env = make_env(spec.task, suite_task=3); obs = env.reset(seed=0, init_state=7)   # task.name=libero_*
 
 Never imports unifs.model. `gl` comes first: it picks MUJOCO_GL before mujoco is imported.
 """

@@ -38,7 +38,7 @@ class TaskEnv:
             use_object_obs=True, reward_shaping=False, hard_reset=False, ignore_done=True,
             control_freq=cfg.control_freq, horizon=cfg.horizon,
         )
-        self.raw = robosuite.make(self.info.env_name, seed=0, **self.env_kwargs)
+        self.raw = self.make_raw()
         try:
             self.check_cameras()
         except SpecError:
@@ -47,9 +47,17 @@ class TaskEnv:
         self.t = 0
         self._obs: dict = {}
 
+    def make_raw(self):
+        """The robosuite environment (a subclass builds another kind)."""
+        return robosuite.make(self.info.env_name, seed=0, **self.env_kwargs)
+
     @property
     def sim(self):
         return self.raw.sim
+
+    @property
+    def task_name(self) -> str:
+        return self.cfg.name
 
     def check_cameras(self) -> None:
         if not self.cfg.cameras:
@@ -61,13 +69,16 @@ class TaskEnv:
 
     def reset(self, seed: int, render: bool = True) -> dict:
         """Start the episode of `seed`; the observation has images only with `render`."""
-        np.random.seed(seed % 2**32)  # for anything outside robosuite's own generator
-        # the placement sampler and the robot hold a reference to env.rng: reseed it in place
-        self.raw.rng.bit_generator.state = np.random.default_rng(seed).bit_generator.state
+        self.reseed(seed)
         self._obs = self.raw.reset()
         self.t = 0
         self.set_render_quality()
         return self.observe() if render else self.state()
+
+    def reseed(self, seed: int) -> None:
+        np.random.seed(seed % 2**32)  # for anything outside robosuite's own generator
+        # the placement sampler and the robot hold a reference to env.rng: reseed it in place
+        self.raw.rng.bit_generator.state = np.random.default_rng(seed).bit_generator.state
 
     def set_render_quality(self) -> None:
         ctx = self.sim._render_context_offscreen
@@ -90,15 +101,7 @@ class TaskEnv:
 
     def state(self) -> dict[str, np.ndarray]:
         """Low-dimensional values of the current step (no rendering), as stored in the HDF5 layout."""
-        o = self._obs
-        ee_pos = np.asarray(o["robot0_eef_pos"], dtype=np.float64)
-        ee_ori = np.asarray(quat2axisangle(np.asarray(o["robot0_eef_quat"])), dtype=np.float64)
-        gripper = np.asarray(o["robot0_gripper_qpos"], dtype=np.float64)
-        return {
-            "ee_pos": ee_pos, "ee_ori": ee_ori, "gripper_states": gripper,
-            "joint_states": np.asarray(o["robot0_joint_pos"], dtype=np.float64),
-            "proprio": make_proprio(ee_pos, ee_ori, gripper),
-        }
+        return low_dim_state(self._obs)
 
     def render(self, camera: str) -> np.ndarray:
         size = self.cfg.camera_size
@@ -118,10 +121,28 @@ class TaskEnv:
         self.raw.close()
 
 
+def low_dim_state(o: dict) -> dict[str, np.ndarray]:
+    """ee_pos, ee_ori (axis-angle), gripper_states, joint_states and proprio of a robosuite observation."""
+    ee_pos = np.asarray(o["robot0_eef_pos"], dtype=np.float64)
+    ee_ori = np.asarray(quat2axisangle(np.asarray(o["robot0_eef_quat"])), dtype=np.float64)
+    gripper = np.asarray(o["robot0_gripper_qpos"], dtype=np.float64)
+    return {
+        "ee_pos": ee_pos, "ee_ori": ee_ori, "gripper_states": gripper,
+        "joint_states": np.asarray(o["robot0_joint_pos"], dtype=np.float64),
+        "proprio": make_proprio(ee_pos, ee_ori, gripper),
+    }
+
+
 def make_proprio(ee_pos, ee_ori, gripper) -> np.ndarray:
     """The 8-dim proprio vector; unifs.data builds the same from the HDF5 keys."""
     return np.concatenate([ee_pos, ee_ori, gripper], axis=-1).astype(np.float32)
 
 
-def make_env(cfg: TaskConfig) -> TaskEnv:
+def make_env(cfg: TaskConfig, suite_task: int = 0) -> TaskEnv:
+    """The env of `cfg`; for a LIBERO suite, its task number `suite_task` (0-9). One LIBERO env per
+    process: another one made in the same process after close() can render wrong images."""
+    if task_info(cfg.name).suite:
+        from .libero_env import LiberoEnv  # lazy: needs the LIBERO extra
+
+        return LiberoEnv(cfg, suite_task)
     return TaskEnv(cfg)

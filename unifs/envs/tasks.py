@@ -1,4 +1,8 @@
-"""The task registry: unifs task id -> robosuite environment, instruction, scripted expert."""
+"""The task registry: unifs task id -> robosuite environment, instruction, scripted expert.
+
+The LIBERO suites (unifs.envs.libero_env) have ten tasks each, their instructions and no expert:
+they train on LIBERO's own demo files.
+"""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -12,6 +16,7 @@ class TaskInfo:
     instruction: str
     expert: str  # name of the expert class in unifs.envs.experts
     memory: bool = False  # the correct action depends on history, not only on the observation
+    suite: bool = False  # a LIBERO suite: ten tasks, each with its own instruction; no expert
 
 
 TASKS: dict[str, TaskInfo] = {
@@ -19,6 +24,8 @@ TASKS: dict[str, TaskInfo] = {
     "stack": TaskInfo("Stack", "stack the red cube on the green cube", "StackExpert"),
     "swap": TaskInfo("SwapCubes", "swap the red cube and the green cube between the two zones", "SwapExpert",
                      memory=True),
+    **{name: TaskInfo("LIBERO", "", "", suite=True)
+       for name in ("libero_spatial", "libero_object", "libero_goal", "libero_10")},
 }
 
 

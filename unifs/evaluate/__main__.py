@@ -1,8 +1,13 @@
-"""python -m unifs.evaluate RUN_DIR [overrides...]
+"""python -m unifs.evaluate RUN_DIR [overrides...]  |  python -m unifs.evaluate SPEC.yaml [overrides...]
 
 e.g. eval.episodes=50 eval.schedule=ratio_32x eval.exec_horizon=8 eval.workers=2 eval.videos=3.
 Episode i uses seed eval.seed + i for every spec, so rows of a sweep are paired comparisons.
 Writes RUN_DIR/eval/<label>/{eval.json, latency.csv, drift.npz, trace.npz, videos/}.
+
+Given a spec instead of a run directory, it evaluates an untrained policy (eval.untrained: random
+weights from train.seed, identity action normaliser) as a wiring check, into run.dir (default
+runs/<name>-<training hash>)/eval/<label>-untrained/, e.g.
+    python -m unifs.evaluate experiments/unifs.yaml task=libero_spatial eval.episodes=1 eval.max_steps=16 run.dir=/tmp/x
 """
 from __future__ import annotations
 
@@ -12,23 +17,33 @@ from typing import Sequence
 from unifs.cli import run_main, spec_parser
 from unifs.config import SpecError, load_spec, training_hash
 from unifs.evaluate.runner import evaluate
-from unifs.runs import CONFIG
+from unifs.runs import CONFIG, run_dir_of
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = spec_parser("python -m unifs.evaluate", "Closed-loop evaluation of a trained run.", target="RUN_DIR")
+    parser = spec_parser("python -m unifs.evaluate", "Closed-loop evaluation of a trained run (RUN_DIR), or of an "
+                         "untrained policy from a spec file (a wiring check).", target="RUN_DIR")
     args = parser.parse_intermixed_args(argv)
-    run_dir = Path(args.run_dir)
-    if not (run_dir / CONFIG).is_file():
-        raise SpecError(f"{run_dir}: not a run directory (no {CONFIG}); train one with python -m unifs.train")
-    saved = load_spec(run_dir)
-    spec = load_spec(run_dir, args.overrides)
-    if training_hash(spec) != training_hash(saved):
-        raise SpecError(f"{run_dir}: evaluation overrides may only change eval.* and run-time fields, "
-                        "not what was trained; train a new run for that")
+    if Path(args.run_dir).is_dir():
+        run_dir = Path(args.run_dir)
+        spec = load_eval_spec(run_dir, args.overrides)
+    else:
+        spec = load_spec(args.run_dir, [*args.overrides, "eval.untrained=true"])
+        run_dir = run_dir_of(spec)
     out = evaluate(spec, run_dir)
     print(f"wrote {out / 'eval.json'}")
     return 0
+
+
+def load_eval_spec(run_dir: Path, overrides: Sequence[str]):
+    """The run's saved spec with evaluation overrides, refusing overrides that change what was trained."""
+    if not (run_dir / CONFIG).is_file():
+        raise SpecError(f"{run_dir}: not a run directory (no {CONFIG}); train one with python -m unifs.train")
+    spec = load_spec(run_dir, overrides)
+    if training_hash(spec) != training_hash(load_spec(run_dir)):
+        raise SpecError(f"{run_dir}: evaluation overrides may only change eval.* and run-time fields, "
+                        "not what was trained; train a new run for that")
+    return spec
 
 
 if __name__ == "__main__":

@@ -72,17 +72,32 @@ def write_video(path: Path, ep: Episode) -> None:
     tmp.replace(path)
 
 
+def per_task(episodes: list[Episode], default: str) -> dict[str, dict]:
+    """Success per task (one entry for a robosuite task, ten for a LIBERO suite), in first-episode order."""
+    groups: dict[str, list[bool]] = {}
+    for ep in episodes:
+        groups.setdefault(ep.task or default, []).append(bool(ep.success))
+    return {task: {"success_rate": sum(s) / len(s), "episodes": len(s)} for task, s in groups.items()}
+
+
+def episode_row(ep: Episode) -> dict:
+    row = {"episode": ep.index, "seed": ep.seed, "success": ep.success, "length": ep.length, "prediction_steps": len(ep.steps)}
+    if ep.init_state is not None:
+        row.update(task=ep.task, init_state=ep.init_state)
+    return row
+
+
 def eval_report(episodes: list[Episode], meta: dict) -> dict:
     steps = [s for ep in episodes for s in ep.steps]
     n = len(episodes)
-    success = [bool(ep.success) for ep in episodes]
+    tasks = per_task(episodes, meta["task"])
     return {
         **meta,
-        "success_rate": sum(success) / n if n else 0.0,
+        "success_rate": sum(bool(ep.success) for ep in episodes) / n if n else 0.0,
+        "mean_task_success_rate": sum(t["success_rate"] for t in tasks.values()) / len(tasks) if tasks else 0.0,
         "episodes": n,
-        "per_episode": [{"episode": ep.index, "seed": ep.seed, "success": ep.success, "length": ep.length,
-                         "prediction_steps": len(ep.steps)} for ep in episodes],
-        "per_task": {meta["task"]: {"success_rate": sum(success) / n if n else 0.0, "episodes": n}},
+        "per_episode": [episode_row(ep) for ep in episodes],
+        "per_task": tasks,
         "latency_ms": latency_summary(steps),
     }
 

@@ -13,6 +13,8 @@ from unifs.evaluate.drift import DriftRecorder
 class Episode:
     index: int
     seed: int
+    task: str = ""  # the env's task (a LIBERO suite's task name)
+    init_state: int | None = None  # LIBERO's fixed initial state; None for a seeded robosuite task
     success: bool = False
     length: int = 0  # env steps
     steps: list[dict] = field(default_factory=list)  # per prediction step: ms, groups_ran
@@ -23,11 +25,11 @@ class Episode:
 
 
 def run_episode(env, engine, normalizer, make_observation, *, cameras: list[str], index: int, seed: int,
-                max_steps: int, exec_horizon: int, keep_frames: bool) -> Episode:
-    """Run until success or `max_steps` env steps."""
-    ep = Episode(index=index, seed=seed)
+                max_steps: int, exec_horizon: int, keep_frames: bool, init_state: int | None = None) -> Episode:
+    """Run until success or `max_steps` env steps (a LIBERO env starts from `init_state`)."""
+    ep = Episode(index=index, seed=seed, task=env.task_name, init_state=init_state)
     drift = DriftRecorder()
-    obs = env.reset(seed)
+    obs = env.reset(seed) if init_state is None else env.reset(seed, init_state=init_state)
     engine.reset()
     while ep.length < max_steps and not ep.success:
         with torch.inference_mode():

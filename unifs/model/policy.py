@@ -92,7 +92,8 @@ class UniFSPolicy(nn.Module):
         return torch.cat(parts, dim=-1)
 
     def _llm_input(self, s: State) -> State:
-        return self.llm.embed(self.vision_tokens(s, None), s["text_ids"], self.tokenizer.pad_id)
+        tokens = pool_grid(self.vision_tokens(s, None), s["images"].shape[1], self.cfg.llm_image_pool)
+        return self.llm.embed(tokens, s["text_ids"], self.tokenizer.pad_id)
 
     def _llm_layer(self, i: int, s: State) -> torch.Tensor:
         return self.llm.layer(i, s[f"llm.{i - 1}" if i else "llm.input"], s["llm.mask"])
@@ -160,6 +161,17 @@ class UniFSPolicy(nn.Module):
     @property
     def device(self) -> torch.device:
         return self.expert.chunk.device
+
+
+def pool_grid(tokens: torch.Tensor, cams: int, factor: int) -> torch.Tensor:
+    """(N, cams * g * g, W) patch tokens -> (N, cams * (g / factor)^2, W), average over factor x factor."""
+    if factor == 1:
+        return tokens
+    n, _, w = tokens.shape
+    g = int(round((tokens.shape[1] // cams) ** 0.5))
+    grid = tokens.reshape(n * cams, g, g, w).permute(0, 3, 1, 2)
+    pooled = F.avg_pool2d(grid, factor).permute(0, 2, 3, 1)
+    return pooled.reshape(n, -1, w)
 
 
 def build_policy(spec) -> UniFSPolicy:

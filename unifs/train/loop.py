@@ -1,6 +1,7 @@
 """The training loop: temporal batches, FFR (inside the policy), MLS, AdamW, checkpoints, resume."""
 from __future__ import annotations
 
+import sys
 import time
 from pathlib import Path
 
@@ -11,10 +12,12 @@ from tqdm import tqdm
 from unifs.cli import RunFailed
 from unifs.config import Spec
 from unifs.atomic import atomic_write_json
-from unifs.runs import CHECKPOINT, TRAIN_LOG, TRAINED
+from unifs.runs import CHECKPOINT, TRAIN_LOG, TRAINED, snapshot_path, training_lock
 from unifs.train.batches import TrainingData
 from unifs.train.checkpoint import load_checkpoint, restore_rng_states, save_checkpoint, seed_everything
 from unifs.train.distributed import World, barrier, init_world, mean_across
+from unifs.train.ema import WeightAverage
+from unifs.train.stopping import sigterm_interrupts
 from unifs.train.log import TrainLog
 from unifs.train.lr import lr_factor
 
@@ -44,49 +47,75 @@ def build_optimizer(policy: nn.Module, spec: Spec) -> tuple[torch.optim.Optimize
 
 
 def train(spec: Spec, run_dir: Path, world: World | None = None) -> int:
-    """Train until spec.train.steps, resuming from run_dir/checkpoint.pt if present. Returns the final step."""
+    """Train until spec.train.steps, resuming from run_dir/checkpoint.pt if present. Returns the final step.
+    Ctrl-C and SIGTERM save a checkpoint, then raise KeyboardInterrupt."""
+    world = world or init_world(spec.train.device)
+    if not world.is_main:
+        return train_unlocked(spec, run_dir, world)
+    with training_lock(run_dir), sigterm_interrupts():
+        return train_unlocked(spec, run_dir, world)
+
+
+def train_unlocked(spec: Spec, run_dir: Path, world: World) -> int:
     from unifs.model import build_policy  # the model is imported only where it is trained
 
-    world = world or init_world(spec.train.device)
     seed_everything(spec.train.seed)
     policy = build_policy(spec).to(world.device)
     data = TrainingData(spec, run_dir, world, policy.tokenize)
     opt, sched = build_optimizer(policy, spec)
-    step = resume(run_dir / CHECKPOINT, policy, opt, sched, data, world)
+    ema = WeightAverage(policy, spec.train.ema_decay) if spec.train.ema_decay > 0 else None
+    step, seconds_before = resume(run_dir / CHECKPOINT, policy, opt, sched, data, world, ema)
     module: nn.Module = LossOf(policy)
     if world.size > 1:
         module = nn.parallel.DistributedDataParallel(module, device_ids=[world.device.index] if world.device.type == "cuda" else None)
     log = TrainLog(run_dir / TRAIN_LOG, step) if world.is_main else None
 
+    started = time.perf_counter()
+
+    def train_seconds() -> float:  # over all processes that trained this run, resumes included
+        return seconds_before + time.perf_counter() - started
+
     def save() -> None:
         if world.is_main:
+            extra = {"ema": ema.state_dict()} if ema else {}
             save_checkpoint(run_dir / CHECKPOINT, model=policy.state_dict(), optimizer=opt.state_dict(),
-                            scheduler=sched.state_dict(), step=step, sampler=data.state_dict())
+                            scheduler=sched.state_dict(), step=step, sampler=data.state_dict(),
+                            train_seconds=train_seconds(), **extra)
 
-    started = time.perf_counter()
+    def snapshot() -> None:
+        if world.is_main:
+            weights = {"ema": ema.state_dict()} if ema else {"model": policy.state_dict()}
+            save_checkpoint(snapshot_path(run_dir, step), step=step, train_seconds=train_seconds(), **weights)
+
     bar = tqdm(total=spec.train.steps, initial=step, desc=f"train {run_dir.name}", disable=not world.is_main, dynamic_ncols=True)
     try:
         while step < spec.train.steps:
             t0 = time.perf_counter()
             loss, levels = train_step(module, opt, sched, data, spec, world)
             step += 1
+            if ema:
+                ema.update(policy, step)
             dt = time.perf_counter() - t0
             bar.update(1)
             bar.set_postfix(loss=f"{loss:.4f}")
             if log and (step % spec.train.log_every == 0 or step == spec.train.steps):
                 log.write({"step": step, "loss": loss, **levels, "lr": sched.get_last_lr()[0],
                            "step_s": dt, "samples_per_s": data.global_batch_size / dt})
+            if spec.train.snapshot_every and (step % spec.train.snapshot_every == 0 or step == spec.train.steps):
+                snapshot()
             if step % spec.train.checkpoint_every == 0 or step == spec.train.steps:
                 save()
                 barrier(world)
     except KeyboardInterrupt:
         save()
-        bar.write(f"interrupted: checkpoint saved at step {step} in {run_dir}; run the same command to resume")
+        bar.write(f"interrupted: checkpoint saved at step {step} in {run_dir}; run the same command to resume",
+                  file=sys.stderr)
         raise
     finally:
         bar.close()
     if world.is_main:
-        atomic_write_json(run_dir / TRAINED, {"step": step, "seconds_this_process": round(time.perf_counter() - started, 1)})
+        atomic_write_json(run_dir / TRAINED, {"step": step, "seconds_this_process": round(time.perf_counter() - started, 1),
+                                              "train_seconds": round(train_seconds(), 1)})
     return step
 
 
@@ -106,13 +135,17 @@ def train_step(module, opt, sched, data: "TrainingData", spec: Spec, world: Worl
     return loss_value, {k: mean_across(world, v.detach()).item() for k, v in levels.items()}
 
 
-def resume(path: Path, policy, opt, sched, data: "TrainingData", world: World) -> int:
+def resume(path: Path, policy, opt, sched, data: "TrainingData", world: World,
+           ema: WeightAverage | None) -> tuple[int, float]:
+    """(step, training seconds so far) of the checkpoint at `path`, loaded into the objects; (0, 0) if none."""
     if not path.is_file():
-        return 0
+        return 0, 0.0
     ckpt = load_checkpoint(path, world.device)
     policy.load_state_dict(ckpt["model"])
     opt.load_state_dict(ckpt["optimizer"])
     sched.load_state_dict(ckpt["scheduler"])
     data.load_state_dict(ckpt["sampler"])
+    if ema:
+        ema.load_state_dict(ckpt["ema"])
     restore_rng_states(ckpt["rng"])
-    return int(ckpt["step"])
+    return int(ckpt["step"]), float(ckpt.get("train_seconds", 0.0))

@@ -1,0 +1,102 @@
+"""python -m analysis.learning_curve RUN_DIR [RUN_DIR ...] [--out DIR]
+
+Success rate against training time: one point per evaluated weight file of a run (the snapshots
+evaluated by `python -m unifs.evaluate.snapshots RUN_DIR`, and the final checkpoint), at the training
+minutes stored with those weights; error bars are the binomial standard error over the episodes.
+One line per run and evaluation setting (the eval label without its "-step_N" suffix). Writes
+learning_curve.{png,pdf} and learning_curve.csv (default: into the first RUN_DIR).
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import re
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence
+
+from analysis.io import InputError, cli, eval_dirs, load_json, evaluate_cmd, write_csv
+from analysis.style import plt, save_figure
+
+CSV_HEADER = ["run", "setting", "weights", "step", "train_minutes", "episodes", "successes", "success_rate", "success_se"]
+STEP_SUFFIX = re.compile(r"-step_\d+$")
+
+
+@dataclass(frozen=True)
+class Point:
+    run: str
+    setting: str      # eval label without the weights suffix: same episodes and schedule
+    weights: str
+    step: int
+    minutes: float
+    episodes: int
+    successes: int
+
+    @property
+    def rate(self) -> float:
+        return self.successes / self.episodes
+
+    @property
+    def se(self) -> float:
+        return math.sqrt(self.rate * (1 - self.rate) / self.episodes)
+
+
+def point(run_dir: Path, d: Path) -> Point | None:
+    """The point of one eval dir, or None when its weights carry no training time (older runs)."""
+    meta = load_json(d / "eval.json", evaluate_cmd(d))
+    w = meta.get("weights") or {}
+    if w.get("train_seconds") is None or w.get("step") is None:
+        return None
+    episodes = meta["per_episode"]
+    return Point(run_dir.name, STEP_SUFFIX.sub("", meta["label"]), w["file"], int(w["step"]), w["train_seconds"] / 60,
+                 len(episodes), sum(bool(e["success"]) for e in episodes))
+
+
+def points(run_dirs: Sequence[Path]) -> list[Point]:
+    pts = [p for r in run_dirs for d in eval_dirs(r, needs="eval.json") if (p := point(r, d))]
+    if not pts:
+        raise InputError(f"no evaluation in {', '.join(map(str, run_dirs))} records its training time; evaluate the "
+                         "snapshots of a run trained with train.snapshot_every=N: python -m unifs.evaluate.snapshots RUN_DIR")
+    # the final checkpoint and the last snapshot are the same weights: keep the checkpoint's
+    unique = {(p.run, p.setting, p.step): p for p in sorted(pts, key=lambda p: p.weights == "checkpoint.pt")}
+    return sorted(unique.values(), key=lambda p: (p.run, p.setting, p.step))
+
+
+def figure(pts: list[Point]) -> plt.Figure:
+    fig, ax = plt.subplots(figsize=(6.0, 3.6))
+    lines = sorted({(p.run, p.setting) for p in pts})
+    for run, setting in lines:
+        mine = [p for p in pts if (p.run, p.setting) == (run, setting)]
+        ax.errorbar([p.minutes for p in mine], [100 * p.rate for p in mine], yerr=[100 * p.se for p in mine],
+                    marker="o", ms=4, lw=1.4, capsize=3, label=f"{run} ({setting})")
+    ax.set_xlabel("training time (minutes)")
+    ax.set_ylabel("success rate (%)")
+    ax.set_ylim(-3, 103)
+    ax.set_title(f"Learning curve, {pts[0].episodes} episodes per point")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def csv_rows(pts: list[Point]) -> list[list[object]]:
+    return [[p.run, p.setting, p.weights, p.step, f"{p.minutes:.2f}", p.episodes, p.successes, f"{p.rate:.4g}",
+             f"{p.se:.4g}"] for p in pts]
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m analysis.learning_curve", description=__doc__.split("\n\n")[1])
+    parser.add_argument("runs", nargs="+", metavar="RUN_DIR")
+    parser.add_argument("--out", help="output directory (default: the first RUN_DIR)")
+    args = parser.parse_args(argv)
+    run_dirs = [Path(r) for r in args.runs]
+    pts = points(run_dirs)
+    out = Path(args.out) if args.out else run_dirs[0]
+    written = save_figure(figure(pts), out, "learning_curve")
+    written.append(write_csv(out / "learning_curve.csv", CSV_HEADER, csv_rows(pts)))
+    for path in written:
+        print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    cli(main)

@@ -1,0 +1,39 @@
+# The paper's LIBERO-Object run (paper section 4, "Implementation Details"; SPEC sections 2, 5, 9): the
+# SPEC section 2 model (DINOv2-L/14 + SigLIP so400m/14 -> Qwen2.5-0.5B, 24 latents, 24 expert blocks),
+# 5 groups at intervals [1, 2, 4, 8, 16], W_max = 128, K' = 16 samples of one trajectory per GPU on
+# 4 GPUs (global batch 64 = 4 trajectories), AdamW at a constant 1e-5, chunks of 8 executed 8 steps.
+#
+#   make install-libero
+#   torchrun --nproc_per_node=4 -m unifs.train experiments/paper_libero_object.yaml \
+#       model.dinov2.pretrained_dir=/weights/dinov2-large \
+#       model.siglip.pretrained_dir=/weights/siglip-so400m-patch14-224 \
+#       model.llm.pretrained_dir=/weights/Qwen2.5-0.5B \
+#       data.path=data/libero/libero_object/<task>_demo.hdf5
+#   python -m unifs.evaluate runs/paper_libero_object-<training hash> eval.workers=4
+#
+# Each pretrained_dir is a local Hugging Face checkpoint directory, loaded with from_pretrained
+# (nothing is downloaded); the LLM's also brings its tokenizer. Empty = random initialisation.
+# data.path reads one LIBERO demo file (one task) at a time: docs/tasks.md, "LIBERO".
+defaults:
+  - model: paper
+  - task: libero_object
+  - schedule: ratio_16x
+components:
+  fsa: true
+  lvi: true
+  mls: true
+data:
+  window: 128
+  samples_per_traj: 16
+train:
+  gpus: 4
+  trajectories_per_batch: 4
+  lr: 1.0e-5
+  lr_schedule: constant
+  warmup_steps: 0
+  ema_decay: 0.0  # the paper evaluates the trained weights themselves
+  steps: 150000  # not stated in the paper: set it for your budget (train.snapshot_every=N gives a learning curve)
+  checkpoint_every: 5000
+  log_every: 100
+eval:
+  exec_horizon: 8

@@ -1,0 +1,59 @@
+"""analysis.learning_curve on evaluation directories with known successes and training times."""
+from __future__ import annotations
+
+import csv
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from analysis import learning_curve
+from analysis.io import InputError
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def write_eval(run: Path, label: str, weights: str, step: int, seconds: float | None, successes: list[bool]) -> None:
+    d = run / "eval" / label
+    d.mkdir(parents=True)
+    meta = {"label": label, "weights": {"file": weights, "step": step, "train_seconds": seconds, "ema": True},
+            "per_episode": [{"index": i, "success": s} for i, s in enumerate(successes)]}
+    (d / "eval.json").write_text(json.dumps(meta))
+
+
+def test_points_per_snapshot_with_binomial_errors(tmp_path):
+    run = tmp_path / "run-a"
+    write_eval(run, "train-h4-step_000500", "snapshots/step_000500.pt", 500, 180.0, [True] + [False] * 3)
+    write_eval(run, "train-h4-step_001000", "snapshots/step_001000.pt", 1000, 360.0, [True, True, True, False])
+    write_eval(run, "train-h4", "checkpoint.pt", 1000, 360.0, [True, True, True, False])  # same weights as the last snapshot
+    write_eval(run, "ratio_1x-h4-step_000500", "snapshots/step_000500.pt", 500, 180.0, [True, True, False, False])
+    write_eval(run, "old", "checkpoint.pt", 1000, None, [True])  # no training time recorded: left out
+    pts = learning_curve.points([run])
+    assert [(p.setting, p.step, p.successes) for p in pts] == [
+        ("ratio_1x-h4", 500, 2), ("train-h4", 500, 1), ("train-h4", 1000, 3)]
+    last = pts[-1]
+    assert last.minutes == 6.0 and last.weights == "checkpoint.pt"
+    assert last.rate == 0.75 and last.se == pytest.approx((0.75 * 0.25 / 4) ** 0.5)
+
+
+def test_command_writes_the_plot_and_csv(tmp_path):
+    run = tmp_path / "run-b"
+    write_eval(run, "train-h4-step_000100", "snapshots/step_000100.pt", 100, 60.0, [False, True])
+    proc = subprocess.run([sys.executable, "-m", "analysis.learning_curve", str(run)], cwd=ROOT, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert (run / "learning_curve.png").stat().st_size > 1000
+    rows = list(csv.DictReader(open(run / "learning_curve.csv")))
+    assert rows == [{"run": "run-b", "setting": "train-h4", "weights": "snapshots/step_000100.pt", "step": "100",
+                     "train_minutes": "1.00", "episodes": "2", "successes": "1", "success_rate": "0.5", "success_se": "0.3536"}]
+
+
+def test_runs_without_timed_evaluations_are_refused(tmp_path):
+    run = tmp_path / "run-c"
+    write_eval(run, "old", "checkpoint.pt", 10, None, [True])
+    with pytest.raises(InputError, match="unifs.evaluate.snapshots"):
+        learning_curve.points([run])
+    proc = subprocess.run([sys.executable, "-m", "analysis.learning_curve", str(tmp_path / "nope")], cwd=ROOT,
+                          capture_output=True, text=True)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr

@@ -1,0 +1,147 @@
+"""LIBERO (the `libero` extra, which CI installs): env, protocol indexing, training on LIBERO's
+HDF5 layout, untrained evaluation from a spec (LIBERO and Lift)."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from test_data import write_libero
+from unifs.config import SpecError, load_spec
+from unifs.config.task_schema import TaskConfig
+from unifs.data import DemoDataset, ensure_dataset
+from unifs.envs.libero_protocol import INIT_STATES_PER_TASK, TASKS_PER_SUITE, episode_slot, episodes_by_task
+from unifs.envs.libero_setup import libero_paths, prepare_libero
+from unifs.evaluate.__main__ import main as evaluate_main
+from unifs.evaluate.runner import evaluate
+from unifs.runs import claim_run_dir
+from unifs.train import loop
+
+ROOT = Path(__file__).resolve().parents[1]
+SUITES = {"libero_spatial": 220, "libero_object": 280, "libero_goal": 300, "libero_10": 520}
+MICRO = ["model=micro", "data.samples_per_traj=8", "train.trajectories_per_batch=2", "train.warmup_steps=1",
+         "train.log_every=1", "train.device=cpu"]
+
+
+@pytest.fixture(scope="module")
+def env():
+    """One LIBERO env for the module: a second one in the same process can render wrong images."""
+    from unifs.envs import make_env
+
+    made = make_env(TaskConfig(name="libero_spatial", camera_size=32, horizon=220), suite_task=0)
+    yield made
+    made.close()
+
+
+def test_env_resets_to_fixed_initial_states_and_steps(env):
+    first = env.reset(seed=0, init_state=0)
+    assert env.t == 0 and first["agentview"].shape == (32, 32, 3) and first["proprio"].shape == (8,)
+    assert env.instruction == "pick up the black bowl between the plate and the ramekin and place it on the plate"
+    objects = env.sim_state()
+    other = env.reset(seed=0, init_state=1)
+    assert np.abs(env.sim_state() - objects).max() > 1e-3  # the objects start elsewhere
+    assert np.abs(other["agentview"].astype(int) - first["agentview"]).mean() > 1.0
+    again = env.reset(seed=0, init_state=0)
+    np.testing.assert_array_equal(again["agentview"], first["agentview"])  # fixed state + seed = same scene
+    for _ in range(3):
+        obs, reward, done, info = env.step(np.array([0.5, 0, 0, 0, 0, 0, -1]), render=False)
+    assert obs is None and env.t == 3 and not done and info == {"success": False, "t": 3}
+    assert env.state()["ee_pos"][0] > again["ee_pos"][0]  # moved along +x
+    with pytest.raises(ValueError, match="initial states 0 to 49"):
+        env.reset(seed=0, init_state=50)
+
+
+def test_env_images_match_what_the_reader_gives_for_libero_files(env, tmp_path):
+    """LIBERO stores renders as MuJoCo makes them; env and reader both turn them 180 degrees."""
+    obs = env.reset(seed=0, init_state=2)
+    path = tmp_path / "one.hdf5"
+    write_libero(path, [3], size=32)
+    with h5py.File(path, "a") as f:
+        raw = obs["agentview"][::-1, ::-1]  # the turn is its own inverse
+        f["data/demo_0/obs/agentview_rgb"][0] = raw
+    ds = DemoDataset(path, ["agentview"])
+    np.testing.assert_array_equal(ds.images(0, np.array([0]))[0, 0], obs["agentview"])
+
+
+def test_episode_indexing_covers_every_task_and_initial_state_once():
+    slots = [episode_slot(i) for i in range(TASKS_PER_SUITE * INIT_STATES_PER_TASK)]
+    assert len(set(slots)) == 500 == len(slots)
+    assert {t for t, _ in slots} == set(range(10)) and {s for _, s in slots} == set(range(50))
+    assert [episode_slot(i) for i in range(50)][:12] == [(t, 0) for t in range(10)] + [(0, 1), (1, 1)]
+    assert sorted(s for t, s in (episode_slot(i) for i in range(50)) if t == 3) == [0, 1, 2, 3, 4]
+    groups = episodes_by_task(list(range(23)))
+    assert list(groups) == list(range(10)) and groups[2] == [2, 12, 22]
+
+
+def test_suite_specs_follow_the_protocol():
+    for name, steps in SUITES.items():
+        spec = load_spec(ROOT / "experiments/unifs.yaml", [f"task={name}"])
+        assert (spec.task.name, spec.task.horizon, spec.task.camera_size) == (name, steps, 128)
+        assert spec.eval.episodes == 500 and spec.data.path.startswith(f"data/libero/{name}/")
+
+
+def test_paper_specs_load_with_the_paper_settings():
+    for name, steps in SUITES.items():
+        spec = load_spec(ROOT / f"experiments/paper_{name}.yaml")
+        assert (spec.model.name, spec.task.name, spec.task.horizon, spec.model.chunk_size) == ("paper", name, steps, 8)
+        assert (spec.data.window, spec.data.samples_per_traj, spec.train.gpus, spec.train.trajectories_per_batch) == (128, 16, 4, 4)
+        assert (spec.train.lr, spec.train.lr_schedule, spec.eval.exec_horizon) == (1e-5, "constant", 8)
+        assert spec.schedule.intervals == [1, 2, 4, 8, 16]
+
+
+def test_config_is_written_before_libero_is_imported(tmp_path, monkeypatch):
+    monkeypatch.setenv("LIBERO_CONFIG_PATH", str(tmp_path / "cfg"))
+    path = prepare_libero()
+    written = __import__("yaml").safe_load(path.read_text())
+    assert path == tmp_path / "cfg" / "config.yaml" and set(written) == {
+        "benchmark_root", "bddl_files", "init_states", "datasets", "assets"}
+    assert written == libero_paths(Path(written["benchmark_root"]))
+    assert Path(written["assets"], "scenes").is_dir()
+
+
+def test_no_demo_file_and_no_expert_is_a_clear_error(tmp_path):
+    spec = load_spec(ROOT / "experiments/unifs.yaml", ["task=libero_goal", f"data.path={tmp_path}/missing.hdf5"])
+    with pytest.raises(SpecError, match="no scripted expert.*set data.path"):
+        ensure_dataset(spec)
+
+
+def test_training_on_a_libero_file(tmp_path):
+    path = tmp_path / "libero.hdf5"
+    write_libero(path, [20, 9, 14])
+    spec = load_spec(ROOT / "experiments/unifs.yaml", ["task=libero_spatial", *MICRO, f"data.path={path}",
+                                                       "task.camera_size=16", "train.steps=2", f"run.dir={tmp_path / 'run'}"])
+    run_dir = claim_run_dir(spec)
+    loop.train(spec, run_dir)
+    assert (run_dir / "checkpoint.pt").is_file() and (run_dir / "normalization.json").is_file()
+
+
+def test_untrained_evaluation_of_a_libero_suite_writes_eval_json(tmp_path):
+    spec = load_spec(ROOT / "experiments/unifs.yaml", ["task=libero_object", "model=micro", "task.camera_size=32",
+                                                       "eval.episodes=1", "eval.max_steps=8", "eval.untrained=true",
+                                                       "train.device=cpu"])
+    out = evaluate(spec, tmp_path)
+    report = json.loads((out / "eval.json").read_text())
+    assert out == tmp_path / "eval" / "train-h8-untrained"
+    assert report["untrained"] and report["weights"]["normalizer"] == "identity"
+    assert report["task"] == "libero_object" and report["episodes"] == 1 and report["max_steps"] == 8
+    assert report["per_episode"] == [{"episode": 0, "seed": 1000, "success": False, "length": 8, "prediction_steps": 1,
+                                      "task": "pick_up_the_alphabet_soup_and_place_it_in_the_basket", "init_state": 0}]
+    assert report["per_task"] == {"pick_up_the_alphabet_soup_and_place_it_in_the_basket": {"success_rate": 0.0, "episodes": 1}}
+    assert report["mean_task_success_rate"] == report["success_rate"] == 0.0
+    assert {"rpent-libero", "bddl", "mujoco", "robosuite"} <= set(report["versions"]) and report["seed"] == 1000
+    assert report["protocol"]["wait_steps"] == 10 and report["protocol"]["image_turn_degrees"] == 180
+    assert {"latency_ms", "theoretical_speedup", "schedule", "components", "git_commit"} <= set(report)
+    assert {p.name for p in out.iterdir()} >= {"eval.json", "latency.csv", "drift.npz", "trace.npz"}
+
+
+def test_evaluate_cli_takes_a_spec_for_an_untrained_lift_policy(tmp_path, capsys):
+    code = evaluate_main(["experiments/unifs.yaml", "model=micro", "task.camera_size=16", "eval.episodes=1",
+                          "eval.max_steps=16", f"run.dir={tmp_path}", "train.device=cpu"])
+    (written,) = (tmp_path / "eval").glob("*-untrained/eval.json")
+    report = json.loads(written.read_text())
+    assert code == 0 and str(written) in capsys.readouterr().out
+    assert report["untrained"] and report["task"] == "lift" and report["per_episode"][0]["length"] == 16
+    assert set(report["versions"]) == {"torch", "robosuite", "mujoco"}

@@ -1,0 +1,37 @@
+"""python -m unifs.evaluate.snapshots RUN_DIR [overrides...]
+
+Evaluate every kept weight snapshot of a run (RUN_DIR/snapshots/step_*.pt, written when trained with
+train.snapshot_every=N) with the same episodes and overrides, for a learning curve; snapshots whose
+evaluation already exists are skipped. Then plot it: python -m analysis.learning_curve RUN_DIR.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Sequence
+
+from unifs.cli import run_main, spec_parser
+from unifs.config import SpecError
+from unifs.evaluate.__main__ import load_eval_spec
+from unifs.evaluate.runner import eval_label, evaluate
+from unifs.runs import SNAPSHOTS
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = spec_parser("python -m unifs.evaluate.snapshots", "Evaluate every weight snapshot of a run.", target="RUN_DIR")
+    args = parser.parse_intermixed_args(argv)
+    run_dir = Path(args.run_dir)
+    snapshots = sorted((run_dir / SNAPSHOTS).glob("step_*.pt"))
+    if not snapshots:
+        raise SpecError(f"{run_dir}: no {SNAPSHOTS}/step_*.pt; train with train.snapshot_every=N to keep snapshots")
+    for path in snapshots:
+        spec = load_eval_spec(run_dir, [*args.overrides, f"eval.weights={SNAPSHOTS}/{path.name}"])
+        done = run_dir / "eval" / eval_label(spec) / "eval.json"
+        if done.is_file():
+            print(f"done already: {done}")
+            continue
+        print(f"wrote {evaluate(spec, run_dir) / 'eval.json'}")
+    return 0
+
+
+if __name__ == "__main__":
+    run_main(main)
