@@ -231,10 +231,11 @@ def test_loader_batch_and_chunks(tmp_path):
 
 
 def test_random_shift_moves_each_trajectory_and_camera_as_one():
-    from unifs.data.augment import random_shift
+    from unifs.data.augment import edge_pad, random_shift
 
     rng = np.random.default_rng(0)
     images = rng.integers(0, 256, size=(3, 4, 2, 16, 16, 3), dtype=np.uint8)
+    assert np.array_equal(edge_pad(images, 3), np.pad(images, ((0, 0),) * 3 + ((3, 3), (3, 3), (0, 0)), mode="edge"))
     shifted = random_shift(images, np.random.default_rng(1), pad=2)
     assert shifted.shape == images.shape and shifted.dtype == np.uint8
     padded = np.pad(images, ((0, 0), (0, 0), (0, 0), (2, 2), (2, 2), (0, 0)), mode="edge")

@@ -37,6 +37,15 @@ def test_expert_succeeds(task, seeds):
         assert ep.success, f"{task} expert failed on seed {seed} after {ep.steps} steps"
 
 
+def test_expert_keeps_lifting_after_success_when_asked():
+    env = env_for("lift")
+    base = expert_episode(env, 3, noise=0.05, record=False)
+    more = expert_episode(env, 3, noise=0.05, record=False, steps_after_success=6)
+    assert more.success and more.steps == base.steps + 6
+    np.testing.assert_array_equal(more.actions[: base.steps], base.actions)
+    assert (more.actions[base.steps :, 2] > 0.5).all()  # the extra steps are the lift phase, z up
+
+
 def test_same_seed_same_episode():
     env = env_for("lift")
     a = expert_episode(env, 7, noise=0.05, record=False)

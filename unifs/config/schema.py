@@ -34,7 +34,7 @@ class ComponentsConfig:
 class TrainConfig:
     """Optimisation."""
 
-    steps: int = knob(5000, "optimizer steps (the CPU default: about 30 min on 2 cores, docs/benchmarks.md)")
+    steps: int = knob(5000, "optimizer steps (the CPU default: about 32 min on 2 cores, docs/benchmarks.md)")
     trajectories_per_batch: int = knob(2, "trajectories per global batch (batch = this x data.samples_per_traj)")
     lr: float = knob(3.0e-4, "peak learning rate (AdamW)")
     lr_schedule: str = knob("cosine", "cosine (warm-up then cosine to lr_min) | constant")

@@ -43,5 +43,9 @@ class CollectConfig:
     out: str = knob("", "output HDF5; empty = data.path, else data/<task.name>.hdf5")
     noise: float = knob(0.05, "std of Gaussian noise on executed translation (labels stay clean)")
     seed: int = knob(0, "seed of the first attempt (attempt i uses seed + i; keep clear of eval.seed)")
+    steps_after_success: int = knob(
+        0, "keep running (and recording) the expert this many steps after the task first succeeds, so a "
+        "demo does not end at its first successful frame; 0 = stop at success",
+    )
     workers: int = knob(1, "parallel worker processes, one env each", training=False)
     max_attempts: int = knob(0, "give up after this many attempts; 0 = 2 x episodes + 10", training=False)

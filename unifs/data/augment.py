@@ -15,11 +15,23 @@ def random_shift(images: np.ndarray, rng: np.random.Generator, pad: int) -> np.n
     if pad == 0:
         return images
     b, _, cams, h, w, _ = images.shape
-    padded = np.pad(images, ((0, 0), (0, 0), (0, 0), (pad, pad), (pad, pad), (0, 0)), mode="edge")
+    padded = edge_pad(images, pad)
     offsets = rng.integers(0, 2 * pad + 1, size=(b, cams, 2))
     out = np.empty_like(images)
     for i in range(b):
         for c in range(cams):
             dy, dx = offsets[i, c]
             out[i, :, c] = padded[i, :, c, dy : dy + h, dx : dx + w]
+    return out
+
+
+def edge_pad(images: np.ndarray, pad: int) -> np.ndarray:
+    """np.pad(mode="edge") on the H and W axes of (..., H, W, 3), by slice copies (np.pad is ~10x slower)."""
+    h, w = images.shape[-3:-1]
+    out = np.empty(images.shape[:-3] + (h + 2 * pad, w + 2 * pad, images.shape[-1]), images.dtype)
+    out[..., pad : pad + h, pad : pad + w, :] = images
+    out[..., :pad, pad : pad + w, :] = images[..., :1, :, :]
+    out[..., pad + h :, pad : pad + w, :] = images[..., -1:, :, :]
+    out[..., :, :pad, :] = out[..., :, pad : pad + 1, :]
+    out[..., :, pad + w :, :] = out[..., :, pad + w - 1 : pad + w, :]
     return out

@@ -6,7 +6,10 @@ import dataclasses
 
 def fingerprint(spec) -> dict:
     """What decides attempt i of a collection (the number of episodes only decides how many)."""
-    return {"task": dataclasses.asdict(spec.task), "noise": spec.collect.noise, "seed": spec.collect.seed}
+    out = {"task": dataclasses.asdict(spec.task), "noise": spec.collect.noise, "seed": spec.collect.seed}
+    if spec.collect.steps_after_success:  # only when set: files collected before the knob existed still match
+        out["steps_after_success"] = spec.collect.steps_after_success
+    return out
 
 
 def collect_settings(spec) -> dict:

@@ -30,8 +30,10 @@ def noisy(action: np.ndarray, rng: np.random.Generator, noise: float) -> np.ndar
     return out
 
 
-def expert_episode(env: TaskEnv, seed: int, noise: float = 0.0, record: bool = True) -> Episode:
-    """Run the task's expert from `reset(seed)` until success or the horizon.
+def expert_episode(env: TaskEnv, seed: int, noise: float = 0.0, record: bool = True,
+                   steps_after_success: int = 0) -> Episode:
+    """Run the task's expert from `reset(seed)` until success (and `steps_after_success` more steps
+    of it, recorded too) or the horizon.
 
     With `record`, every step's observation (rendered) is kept, paired with the clean action
     chosen from it; the final observation after the last action is not rendered.
@@ -42,8 +44,8 @@ def expert_episode(env: TaskEnv, seed: int, noise: float = 0.0, record: bool = T
     keys = list(env.cfg.cameras) + list(LOW_DIM)
     frames: dict[str, list] = {k: [] for k in keys}
     actions, states, rewards = [], [], []
-    done, info = False, {"success": False}
-    while not done:
+    succeeded, extra = False, steps_after_success
+    while True:
         if record:
             for k in keys:
                 frames[k].append(obs[k])
@@ -52,9 +54,14 @@ def expert_episode(env: TaskEnv, seed: int, noise: float = 0.0, record: bool = T
         actions.append(action)
         _, reward, done, info = env.step(noisy(action, rng, noise), render=False)
         rewards.append(reward)
-        if record and not done:
+        succeeded = succeeded or bool(info["success"])
+        at_horizon = done and not info["success"]
+        if at_horizon or (succeeded and extra == 0):
+            break
+        extra -= succeeded
+        if record:
             obs = env.observe()
-    ep = Episode(seed=seed, success=bool(info["success"]), steps=len(actions), actions=np.array(actions))
+    ep = Episode(seed=seed, success=succeeded, steps=len(actions), actions=np.array(actions))
     if record:
         ep.obs = {k: np.stack(v) for k, v in frames.items()}
         ep.states, ep.rewards = np.stack(states), np.array(rewards)
