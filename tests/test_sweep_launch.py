@@ -131,18 +131,22 @@ def test_ctrl_c_cancels_the_jobs_still_running(tmp_path):
     with pytest.raises(KeyboardInterrupt):
         SlurmLauncher({"cluster": "local", "time_min": 2}, tmp_path / "slurm").run([sleeper, quick], interrupt)
     pid = int(pid_file.read_text())
-    deadline = time.time() + 20
+    deadline = time.time() + 60
     while alive(pid) and time.time() < deadline:
         time.sleep(0.2)
     assert not alive(pid), "the running job was left running"
 
 
 def alive(pid: int) -> bool:
+    """Running, and not a zombie (a killed process whose parent is gone waits for PID 1 to reap it)."""
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
         return False
-    return True
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
 
 
 def test_bad_launcher_settings_name_the_key_and_value(tmp_path, fake_slurm, monkeypatch):

@@ -48,7 +48,9 @@ ROWS = {"baseline": ["components.fsa=false", "components.lvi=false", "components
 
 
 def test_killed_sweep_restarts_without_redoing_finished_runs(demos, tmp_path):
-    sweep = write_sweep(tmp_path, demos, ROWS)
+    # the second training is long enough to be still running when the first one's trained.json is
+    # seen, however loaded the machine: the kill always leaves work for the restart
+    sweep = write_sweep(tmp_path, demos, {"baseline": ROWS["baseline"], "UniFS": ["train.steps=60"]})
     proc = subprocess.Popen(sweep_cmd(sweep, tmp_path), cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                             text=True, start_new_session=True)
     deadline = time.time() + 180
