@@ -49,3 +49,14 @@ def temporal_batch(policy, b: int = 1, k: int = 16, size: int = 16, seed: int = 
     proprio = torch.randn(b, k, 8, generator=g)
     ids = policy.tokenize(texts or ["lift the red cube"] * b)
     return Observation(images, proprio, ids[:, None].expand(b, k, -1).clone())
+
+
+@pytest.fixture
+def sigint_delivered():
+    """Ctrl-C must reach the processes a test starts, also when pytest itself runs as a background
+    job, where the shell starts it with SIGINT ignored and every child would inherit that."""
+    import signal
+
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)

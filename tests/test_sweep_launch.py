@@ -11,6 +11,8 @@ import time
 from pathlib import Path
 
 import pytest
+
+from model_helpers import sigint_delivered  # noqa: F401  (fixture)
 import yaml
 from test_sweep_run import MICRO, demos, sweep_cmd  # noqa: F401  (demos: the micro demo file fixture)
 
@@ -119,6 +121,7 @@ def test_local_cluster_runs_the_jobs_and_reports_each_failure(tmp_path):
     assert "did not finish" in lost and "submitit logs:" in lost and "_log.err" in lost
 
 
+@pytest.mark.usefixtures("sigint_delivered")
 def test_ctrl_c_cancels_the_jobs_still_running(tmp_path):
     pid_file = tmp_path / "sleeper.pid"
     sleeper = job(tmp_path, "sleeper", python(f"import os, time; open({str(pid_file)!r}, 'w').write(str(os.getpid())); "

@@ -10,6 +10,8 @@ import time
 from pathlib import Path
 
 import pytest
+
+from model_helpers import sigint_delivered  # noqa: F401  (fixture)
 import yaml
 
 from unifs.config import load_spec
@@ -47,6 +49,7 @@ def commands_run(runs: Path) -> int:
 ROWS = {"baseline": ["components.fsa=false", "components.lvi=false", "components.mls=false"], "UniFS": []}
 
 
+@pytest.mark.usefixtures("sigint_delivered")
 def test_killed_sweep_restarts_without_redoing_finished_runs(demos, tmp_path):
     # the second training is long enough to be still running when the first one's trained.json is
     # seen, however loaded the machine: the kill always leaves work for the restart
