@@ -7,3 +7,5 @@ components:
   fsa: false
   lvi: false
   mls: false
+train:
+  snapshot_every: 1000  # for the learning curve (docs/benchmarks.md)

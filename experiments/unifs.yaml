@@ -8,3 +8,7 @@ components:
   fsa: true
   lvi: true
   mls: true
+# Keep the weights every 1000 steps: `python -m unifs.evaluate.snapshots RUN_DIR` then
+# `python -m analysis.learning_curve RUN_DIR` give success against training time.
+train:
+  snapshot_every: 1000

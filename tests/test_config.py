@@ -217,6 +217,9 @@ def test_explain_names_the_file_of_each_value():
     assert "model.llm.hidden_size = 128\n    set by: experiments/model/tiny.yaml" in text
     assert "components.fsa = True\n    set by: experiments/unifs.yaml" in text
     assert "train.lr = 0.0003\n    set by: schema default" in text
+    # a file that opens a section sets only the keys it names
+    assert "train.snapshot_every = 1000\n    set by: experiments/unifs.yaml" in text
+    assert "train.warmup_steps = 100\n    set by: schema default" in text
 
 
 def test_resolved_spec_round_trips_with_same_hash(tmp_path):
@@ -256,3 +259,28 @@ def test_debug_mode_shrinks_training_and_data_and_is_stable_on_reload(tmp_path):
     assert spec.data.path == "data/lift-debug-64px.hdf5"  # never mixes with the full dataset
     write(tmp_path / "config.yaml", dump_spec(spec))
     assert training_hash(load_spec(tmp_path)) == training_hash(spec)
+
+
+def test_a_knob_at_its_neutral_value_stays_out_of_the_training_hash():
+    """collect.grasp_steps came after runs were trained: at 10 (the old fixed hold) it is not in
+    the hash, so those runs keep their names; any other value is."""
+    from unifs.config.hashing import training_fields
+
+    old = load_spec(UNIFS, ["collect.grasp_steps=10"])
+    assert "grasp_steps" not in training_fields(old)["collect"]
+    assert training_fields(load_spec(UNIFS))["collect"]["grasp_steps"] == 0  # lift.yaml's setting
+    assert training_hash(old) != training_hash(load_spec(UNIFS))
+
+
+def test_default_demo_file_is_named_by_its_collect_settings():
+    from unifs.data import dataset_path
+
+    base = dataset_path(load_spec(UNIFS))
+    assert base.parent == Path("data") and base.name.startswith("lift-") and base.suffix == ".hdf5"
+    assert dataset_path(load_spec(ROOT / "experiments/baseline.yaml")) == base  # same demos for both
+    for ov in ["collect.noise=0.1", "collect.episodes=50", "collect.grasp_steps=10", "task.camera_size=32"]:
+        assert dataset_path(load_spec(UNIFS, [ov])) != base, ov
+    assert dataset_path(load_spec(UNIFS, ["collect.workers=2", "train.steps=3"])) == base
+    assert dataset_path(load_spec(UNIFS, ["collect.out=x.hdf5"])) == Path("x.hdf5")
+    with pytest.raises(SpecError, match="data.path='a.hdf5' and collect.out='b.hdf5' name different files"):
+        load_spec(UNIFS, ["data.path=a.hdf5", "collect.out=b.hdf5"])

@@ -8,6 +8,7 @@ from unifs.config import SpecError
 from unifs.config.task_schema import TaskConfig
 from unifs.envs import make_env, make_expert
 from unifs.envs.gl import choose_gl
+from unifs.envs.experts import SETTLED
 from unifs.envs.rollout import expert_episode
 
 HORIZON = {"lift": 150, "stack": 250, "swap": 400}
@@ -44,6 +45,28 @@ def test_expert_keeps_lifting_after_success_when_asked():
     assert more.success and more.steps == base.steps + 6
     np.testing.assert_array_equal(more.actions[: base.steps], base.actions)
     assert (more.actions[base.steps :, 2] > 0.5).all()  # the extra steps are the lift phase, z up
+
+
+def still_grasp_frames(ep) -> int:
+    """Frames of the first grasp (from the first closing action until the arm moves off) in which
+    the fingers no longer move."""
+    closing = np.flatnonzero(ep.actions[:, 6] > 0)[0]
+    moving = np.abs(ep.actions[closing:, :3]).max(axis=1) >= 0.2
+    end = closing + int(np.argmax(moving))  # the first frame that carries the object away
+    fingers = ep.obs["gripper_states"][closing : end + 1]
+    return int((np.abs(np.diff(fingers, axis=0)).max(axis=1) < SETTLED).sum())
+
+
+@pytest.mark.parametrize("task", ["lift", "stack"])
+def test_expert_lifts_once_the_fingers_stop(task):
+    """grasp_steps=0 leaves at most one frame of a finished grasp held still (a fixed 10-step hold
+    leaves 2 - 3: the fingers close in 7 - 8 steps)."""
+    env = env_for(task)
+    fixed = expert_episode(env, 4, noise=0.05, grasp_steps=10)
+    settle = expert_episode(env, 4, noise=0.05, grasp_steps=0)
+    assert fixed.success and settle.success
+    assert still_grasp_frames(settle) <= 1 < still_grasp_frames(fixed)
+    assert settle.steps < fixed.steps
 
 
 def test_same_seed_same_episode():

@@ -27,12 +27,9 @@ from unifs.cli import RunFailed, run_main, spec_parser, with_default_spec
 from unifs.config import Spec, SpecError, load_spec
 from unifs.data.layout import UPRIGHT, demo_names, write_episode
 from unifs.data.normalize import ActionNormalizer
-from unifs.data.settings import collect_settings, fingerprint
+from unifs.data.settings import collect_settings, dataset_path, fingerprint
 from unifs.envs import TaskEnv, make_env, task_info
 from unifs.envs.rollout import expert_episode
-
-def output_path(spec: Spec) -> Path:
-    return Path(spec.collect.out or spec.data.path or f"data/{spec.task.name}.hdf5")
 
 
 def max_attempts(spec: Spec) -> int:
@@ -78,7 +75,8 @@ def resumed_prefix(known: dict[int, bool]) -> int:
 
 def run_attempt(env: TaskEnv, spec: Spec, partial: Partial, i: int) -> bool:
     """Run attempt i and store its result in the partial folder; True on success."""
-    ep = expert_episode(env, spec.collect.seed + i, spec.collect.noise, steps_after_success=spec.collect.steps_after_success)
+    ep = expert_episode(env, spec.collect.seed + i, spec.collect.noise, steps_after_success=spec.collect.steps_after_success,
+                        grasp_steps=spec.collect.grasp_steps)
     if ep.success:
         with atomic_path(partial.demo_file(i)) as tmp, h5py.File(tmp, "w") as f:
             write_episode(f.create_group("demo"), ep, spec.task.cameras)
@@ -168,8 +166,8 @@ def check_existing(out: Path, spec: Spec) -> None:
 
 
 def collect(spec: Spec, out: Path | None = None) -> Path:
-    """Collect `spec.collect.episodes` successful demos into `out` (default: output_path(spec))."""
-    out = Path(out or output_path(spec))
+    """Collect `spec.collect.episodes` successful demos into `out` (default: dataset_path(spec))."""
+    out = Path(out or dataset_path(spec))
     if not task_info(spec.task.name).expert:
         raise SpecError(f"{out}: no such demo file, and task {spec.task.name} has no scripted expert to collect one; "
                         "download LIBERO's demo files (docs/tasks.md, LIBERO) and set data.path to one")
@@ -220,7 +218,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         collect(spec)
     except KeyboardInterrupt:
-        print(f"\ninterrupted: finished demos are kept in {output_path(spec)}.partial; "
+        print(f"\ninterrupted: finished demos are kept in {dataset_path(spec)}.partial; "
               "run the same command again to resume", file=sys.stderr)
         return 130
     return 0

@@ -7,3 +7,8 @@ task:
 # executing 8 steps per chunk would leave each cached group twice as stale as in training.
 eval:
   exec_horizon: 4
+# The expert lifts as soon as its fingers stop (no frame of a finished grasp held still, which an L1
+# policy learns as "wait forever"), and its demos go on 10 steps after success (more lifting frames).
+collect:
+  grasp_steps: 0
+  steps_after_success: 10

@@ -25,10 +25,14 @@ class Provenance:
     counter: int = 0
 
     def record(self, key: Key, source: str) -> None:
+        self.forget(key)
         self.counter += 1
-        for k in [k for k in self.sources if k[: len(key)] == key]:
-            del self.sources[k]  # a replaced subtree forgets where its old leaves came from
         self.sources[key] = (source, self.counter)
+
+    def forget(self, key: Key) -> None:
+        """A replaced subtree forgets where its old leaves came from."""
+        for k in [k for k in self.sources if k[: len(key)] == key]:
+            del self.sources[k]
 
     def source_of(self, key: Key) -> str:
         """The source of `key`, or of the first leaf below it, or of its closest parent."""
@@ -78,7 +82,10 @@ def merge(base: dict, over: dict, prov: Provenance, source: str, prefix: Key = (
             merge(base[k], v, prov, source, key)
         elif isinstance(v, dict):
             base[k] = {}
-            prov.record(key, source)
+            if v:
+                prov.forget(key)  # its leaves record the source; the unset ones keep "schema default"
+            else:
+                prov.record(key, source)
             merge(base[k], v, prov, source, key)
         else:
             base[k] = v

@@ -10,9 +10,19 @@ import dataclasses
 from typing import Any
 
 
-def knob(default: Any, doc: str, *, training: bool = True) -> Any:
-    """A schema field. `training=False` marks fields that do not change what is trained."""
+NO_NEUTRAL = object()
+
+
+def knob(default: Any, doc: str, *, training: bool = True, neutral: Any = NO_NEUTRAL) -> Any:
+    """A schema field. `training=False` marks fields that do not change what is trained.
+
+    `neutral` is for training knobs added after runs were already trained: the value that means
+    "what happened before this knob existed". At that value the knob is left out of the training
+    hash, so adding it keeps every existing run's hash (and a sweep reuses those runs).
+    """
     meta = {"doc": doc, "training": training}
+    if neutral is not NO_NEUTRAL:
+        meta["neutral"] = neutral
     if isinstance(default, (list, dict)) or dataclasses.is_dataclass(default):
         return dataclasses.field(default_factory=lambda: copy.deepcopy(default), metadata=meta)
     return dataclasses.field(default=default, metadata=meta)
@@ -29,3 +39,8 @@ def field_doc(f: dataclasses.Field) -> str:
 
 def is_training_field(f: dataclasses.Field) -> bool:
     return bool(f.metadata.get("training", True))
+
+
+def at_neutral(f: dataclasses.Field, value: Any) -> bool:
+    """The knob declares a neutral value and holds it."""
+    return "neutral" in f.metadata and value == f.metadata["neutral"]

@@ -3,7 +3,8 @@
 Only fields declared with `training=True` (the default of `knob`) enter the hash; evaluation,
 run location, device, logging and labels do not. So `eval.*`, `run.*`, an inference schedule,
 `train.device`, `train.gpus`, `train.log_every`, `train.checkpoint_every`, `collect.workers`
-and `schedule.name` map to the same trained run.
+and `schedule.name` map to the same trained run. A knob at its declared neutral value (see
+`knob(neutral=…)`) is left out too.
 """
 from __future__ import annotations
 
@@ -12,16 +13,16 @@ import hashlib
 import json
 from typing import Any
 
-from .fields import is_training_field
+from .fields import at_neutral, is_training_field
 
 
 def training_fields(obj: Any) -> dict[str, Any]:
     """The nested dict of the training-defining fields of a schema dataclass."""
     out = {}
     for f in dataclasses.fields(obj):
-        if not is_training_field(f):
-            continue
         value = getattr(obj, f.name)
+        if not is_training_field(f) or at_neutral(f, value):
+            continue
         out[f.name] = training_fields(value) if dataclasses.is_dataclass(value) else value
     return out
 

@@ -121,6 +121,12 @@ class Spec:
         for key, value in positive.items():
             if value < 1:
                 raise SpecError(f"{key}={value}: must be >= 1", key)
+        if self.data.path and self.collect.out and self.data.path != self.collect.out:
+            raise SpecError(f"data.path={self.data.path!r} and collect.out={self.collect.out!r} name different files; "
+                            "demos are collected into and trained from one file: set only one", "collect.out")
+        if self.collect.grasp_steps < 0:
+            raise SpecError(f"collect.grasp_steps={self.collect.grasp_steps}: must be >= 0 (0 = until the fingers stop)",
+                            "collect.grasp_steps")
         if not 0 <= self.data.shift_pixels < self.task.camera_size // 2:
             raise SpecError(f"data.shift_pixels={self.data.shift_pixels}: must be in [0, task.camera_size / 2)", "data.shift_pixels")
         if not 0.0 <= self.train.ema_decay < 1.0:
@@ -136,7 +142,7 @@ class Spec:
         self.train.warmup_steps = min(self.train.warmup_steps, 1)
         self.train.log_every, self.train.checkpoint_every = 1, 2
         self.collect.episodes = min(self.collect.episodes, 2)
-        self.data.path = self.data.path or f"data/{self.task.name}-debug-{self.task.camera_size}px.hdf5"
+        self.data.path = self.data.path or self.collect.out or f"data/{self.task.name}-debug-{self.task.camera_size}px.hdf5"
         self.eval.episodes = min(self.eval.episodes, 2)
 
     def inference_intervals(self) -> list[int]:

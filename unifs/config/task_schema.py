@@ -23,7 +23,7 @@ class TaskConfig:
 class DataConfig:
     """Demonstrations and the temporal batch sampler (paper Algorithm 1)."""
 
-    path: str = knob("", "HDF5 file of demos; empty = collect.out, else data/<task.name>.hdf5")
+    path: str = knob("", "HDF5 file of demos; empty = collect.out, else data/<task.name>-<collect digest>.hdf5")
     num_demos: int = knob(0, "demos to use (the first N); 0 = all in the file")
     window: int = knob(128, "W_max: temporal window in env steps")
     samples_per_traj: int = knob(16, "K': sorted samples drawn per trajectory window")
@@ -40,12 +40,16 @@ class CollectConfig:
     """Scripted-expert demonstration collection."""
 
     episodes: int = knob(100, "successful demos to collect")
-    out: str = knob("", "output HDF5; empty = data.path, else data/<task.name>.hdf5")
+    out: str = knob("", "output HDF5; empty = data.path, else data/<task.name>-<collect digest>.hdf5")
     noise: float = knob(0.05, "std of Gaussian noise on executed translation (labels stay clean)")
     seed: int = knob(0, "seed of the first attempt (attempt i uses seed + i; keep clear of eval.seed)")
     steps_after_success: int = knob(
         0, "keep running (and recording) the expert this many steps after the task first succeeds, so a "
         "demo does not end at its first successful frame; 0 = stop at success",
+    )
+    grasp_steps: int = knob(
+        10, "steps the expert holds still closing the gripper before it lifts; 0 = until the fingers stop "
+        "(they move under 0.5 mm in a step), so no demo frame holds a finished grasp still", neutral=10,
     )
     workers: int = knob(1, "parallel worker processes, one env each", training=False)
     max_attempts: int = knob(0, "give up after this many attempts; 0 = 2 x episodes + 10", training=False)

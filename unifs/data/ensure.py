@@ -12,11 +12,7 @@ from .layout import json_attr, open_demo_file
 from .loader import TemporalBatchLoader
 from .normalize import ActionNormalizer
 from .sampler import TemporalBatchSampler
-from .settings import collect_settings
-
-
-def dataset_path(spec) -> Path:
-    return Path(spec.data.path or spec.collect.out or f"data/{spec.task.name}.hdf5")
+from .settings import collect_settings, dataset_path
 
 
 def ensure_dataset(spec) -> Path:

@@ -2,6 +2,9 @@
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import json
+from pathlib import Path
 
 
 def fingerprint(spec) -> dict:
@@ -9,9 +12,24 @@ def fingerprint(spec) -> dict:
     out = {"task": dataclasses.asdict(spec.task), "noise": spec.collect.noise, "seed": spec.collect.seed}
     if spec.collect.steps_after_success:  # only when set: files collected before the knob existed still match
         out["steps_after_success"] = spec.collect.steps_after_success
+    if spec.collect.grasp_steps != 10:  # the same: 10 was the fixed hold before the knob existed
+        out["grasp_steps"] = spec.collect.grasp_steps
     return out
 
 
 def collect_settings(spec) -> dict:
     """Everything that decides a finished file: the fingerprint and the number of demos."""
     return {**fingerprint(spec), "episodes": spec.collect.episodes}
+
+
+def default_path(spec) -> Path:
+    """`data/<task>-<digest of the collect settings>.hdf5`: specs that collect differently never
+    share (and never refuse) one another's file."""
+    canonical = json.dumps(collect_settings(spec), sort_keys=True, separators=(",", ":"))
+    return Path(f"data/{spec.task.name}-{hashlib.sha256(canonical.encode()).hexdigest()[:8]}.hdf5")
+
+
+def dataset_path(spec) -> Path:
+    """The one demo file of a spec: collected into and trained from (`Spec.validate` refuses a
+    `data.path` and a `collect.out` that name different files)."""
+    return Path(spec.data.path or spec.collect.out or default_path(spec))

@@ -1,6 +1,6 @@
 """Scripted experts: a proportional controller on the OSC_POSE delta action, in phases.
 
-    expert = make_expert(env)   # after env.reset(seed)
+    expert = make_expert(env)   # after env.reset(seed); make_expert(env, grasp_steps=0) closes until the fingers stop
     action = expert.act()       # clean (7,) action: [dx dy dz] in [-1, 1], rotation, gripper -1 open / +1 close
 
 Rotation is commanded only where a task needs it (Stack turns the fingers away from a close
@@ -58,14 +58,36 @@ def hold(env: TaskEnv, point: np.ndarray, gripper: float, steps: int, ori: np.nd
         yield action_towards(env, point, gripper, ori)
 
 
+SETTLED = 5e-4  # metres per step: fingers moving less than this have closed on the object
+
+
+def close_gripper(env: TaskEnv, point: np.ndarray, steps: int, ori: np.ndarray | None = None,
+                  limit: int = 20) -> Actions:
+    """Close at `point`: a fixed `steps`-step hold, or (steps=0) until the fingers stop moving.
+
+    The fixed hold leaves frames where the grasp is finished but the arm still waits; a policy
+    cannot tell them from the first lifting frames, and it may learn to wait forever.
+    """
+    if steps:
+        yield from hold(env, point, CLOSE, steps, ori)
+        return
+    fingers = env.state()["gripper_states"].copy()
+    for i in range(limit):
+        yield action_towards(env, point, CLOSE, ori)
+        now = env.state()["gripper_states"].copy()
+        if i > 0 and np.abs(now - fingers).max() < SETTLED:
+            return
+        fingers = now
+
+
 def above(point: Point, height: float) -> Point:
     return lambda: point() + np.array([0.0, 0.0, height])
 
 
-def pick(env: TaskEnv, obj: Point, ori: np.ndarray | None = None) -> Actions:
+def pick(env: TaskEnv, obj: Point, grasp_steps: int, ori: np.ndarray | None = None) -> Actions:
     yield from move(env, above(obj, HOVER), OPEN, ori=ori)
     yield from move(env, above(obj, -0.005), OPEN, tol=0.008, ori=ori)
-    yield from hold(env, env.state()["ee_pos"], CLOSE, 10, ori=ori)
+    yield from close_gripper(env, env.state()["ee_pos"], grasp_steps, ori=ori)
 
 
 def place(env: TaskEnv, spot: np.ndarray, ori: np.ndarray | None = None) -> Actions:
@@ -82,9 +104,9 @@ def body(env: TaskEnv, body_id: int) -> Point:
     return lambda: np.array(env.sim.data.body_xpos[body_id])
 
 
-def lift(env: TaskEnv) -> Actions:
+def lift(env: TaskEnv, grasp_steps: int) -> Actions:
     cube = body(env, env.raw.cube_body_id)
-    yield from pick(env, cube)
+    yield from pick(env, cube, grasp_steps)
     grasped = env.state()["ee_pos"]
     yield from move(env, lambda: grasped + np.array([0, 0, 0.15]), CLOSE, max_steps=100)
 
@@ -101,40 +123,40 @@ def clear_grasp_yaw(obj: np.ndarray, other: np.ndarray, near: float = 0.10) -> f
     return float(np.arctan(d[1] / d[0])) if abs(d[0]) > 1e-9 else np.pi / 2
 
 
-def stack(env: TaskEnv) -> Actions:
+def stack(env: TaskEnv, grasp_steps: int) -> Actions:
     red, green = body(env, env.raw.cubeA_body_id), body(env, env.raw.cubeB_body_id)
     yaw = clear_grasp_yaw(red(), green())
     start = T.quat2mat(T.axisangle2quat(env.state()["ee_ori"]))
     ori = None if yaw == 0.0 else T.euler2mat(np.array([0.0, 0.0, yaw])) @ start
-    yield from pick(env, red, ori)
+    yield from pick(env, red, grasp_steps, ori)
     # green half-size 0.025, red half-size 0.02, 5 mm clearance
     yield from place(env, green() + np.array([0, 0, 0.025 + 0.02 + 0.005]), ori)
 
 
-def swap(env: TaskEnv) -> Actions:
+def swap(env: TaskEnv, grasp_steps: int) -> Actions:
     raw = env.raw
     home = env.state()["ee_pos"].copy()
     first = raw.start_zone.index(0)  # the cube that starts in zone 0 moves first
     second = 1 - first
     table_z = raw.table_offset[2] + CUBE_HALF + 0.003
     free_slot = 1 - raw.start_slot[second]
-    yield from pick(env, body(env, raw.cube_body_ids[first]))
+    yield from pick(env, body(env, raw.cube_body_ids[first]), grasp_steps)
     yield from place(env, np.append(slot_xy(1, free_slot), table_z))
     yield from move(env, lambda: home, OPEN)
     yield from hold(env, home, OPEN, 8)  # the ambiguous moment: both cubes in zone 1
-    yield from pick(env, body(env, raw.cube_body_ids[second]))
+    yield from pick(env, body(env, raw.cube_body_ids[second]), grasp_steps)
     yield from place(env, np.append(slot_xy(0, raw.start_slot[first]), table_z))
 
 
-SCRIPTS: dict[str, Callable[[TaskEnv], Actions]] = {"LiftExpert": lift, "StackExpert": stack, "SwapExpert": swap}
+SCRIPTS: dict[str, Callable[[TaskEnv, int], Actions]] = {"LiftExpert": lift, "StackExpert": stack, "SwapExpert": swap}
 
 
 class Expert:
     """Steps a task script; once it is finished, sends no motion and keeps the last gripper command."""
 
-    def __init__(self, env: TaskEnv):
+    def __init__(self, env: TaskEnv, grasp_steps: int = 10):
         self.env = env
-        self.script = SCRIPTS[env.info.expert](env)
+        self.script = SCRIPTS[env.info.expert](env, grasp_steps)
         self.last = np.zeros(7)
 
     def act(self) -> np.ndarray:
@@ -146,6 +168,6 @@ class Expert:
         return action.copy()
 
 
-def make_expert(env: TaskEnv) -> Expert:
-    """An expert for the episode `env` was just reset to."""
-    return Expert(env)
+def make_expert(env: TaskEnv, grasp_steps: int = 10) -> Expert:
+    """An expert for the episode `env` was just reset to (`grasp_steps`: see `close_gripper`)."""
+    return Expert(env, grasp_steps)

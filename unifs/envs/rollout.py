@@ -31,7 +31,7 @@ def noisy(action: np.ndarray, rng: np.random.Generator, noise: float) -> np.ndar
 
 
 def expert_episode(env: TaskEnv, seed: int, noise: float = 0.0, record: bool = True,
-                   steps_after_success: int = 0) -> Episode:
+                   steps_after_success: int = 0, grasp_steps: int = 10) -> Episode:
     """Run the task's expert from `reset(seed)` until success (and `steps_after_success` more steps
     of it, recorded too) or the horizon.
 
@@ -40,11 +40,11 @@ def expert_episode(env: TaskEnv, seed: int, noise: float = 0.0, record: bool = T
     """
     rng = np.random.default_rng([seed, 1])  # action noise, independent of the scene's generator
     obs = env.reset(seed, render=record)
-    expert = make_expert(env)
+    expert = make_expert(env, grasp_steps)
     keys = list(env.cfg.cameras) + list(LOW_DIM)
     frames: dict[str, list] = {k: [] for k in keys}
     actions, states, rewards = [], [], []
-    succeeded, extra = False, steps_after_success
+    succeeded, extra = False, 0
     while True:
         if record:
             for k in keys:
@@ -56,9 +56,10 @@ def expert_episode(env: TaskEnv, seed: int, noise: float = 0.0, record: bool = T
         rewards.append(reward)
         succeeded = succeeded or bool(info["success"])
         at_horizon = done and not info["success"]
-        if at_horizon or (succeeded and extra == 0):
+        if at_horizon or (succeeded and extra == steps_after_success):
             break
-        extra -= succeeded
+        if succeeded:
+            extra += 1
         if record:
             obs = env.observe()
     ep = Episode(seed=seed, success=succeeded, steps=len(actions), actions=np.array(actions))
