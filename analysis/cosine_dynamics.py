@@ -18,8 +18,8 @@ import numpy as np
 from matplotlib.cm import ScalarMappable
 
 from analysis.io import Drift, InputError, cli, component_count, display_name, eval_dirs, eval_meta, load_drift, \
-    load_trace, out_dir, write_csv
-from analysis.style import DEPTH_CMAP, depth_colors, depth_norm, plt, save_figure
+    load_trace, out_dir
+from analysis.style import DEPTH_CMAP, announce, depth_colors, depth_norm, plt, write_figure_and_table
 
 MAX_LABELS = 16
 STATS_HEADER = ["source", "eval_dir", "layer", "depth", "n", "median", "q1", "q3", "iqr", "mean"]
@@ -162,12 +162,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     traces = [load_trace(s.path) for s in sources] if rerun else []  # fail before writing anything
     fig = figure(sources, args.episode)
     out = out_dir(args.out, Path(args.input))
-    written = save_figure(fig, out, "cosine_dynamics")
-    written.append(write_csv(out / "drift_stats.csv", STATS_HEADER, stats_rows(sources)))
+    written = write_figure_and_table(fig, out, "cosine_dynamics", "drift_stats.csv", STATS_HEADER, stats_rows(sources))
     if rerun:
         written += write_recordings(sources, traces, out, args.spawn)
-    for path in written:
-        print(f"wrote {path}")
+    announce(written)
     return 0
 
 

@@ -16,8 +16,8 @@ import numpy as np
 from matplotlib.ticker import FixedLocator, NullLocator
 
 from analysis.aggregate import Estimate, estimate, first_seen
-from analysis.io import InputError, Result, cli, load_results, out_dir, sweep_dir_parser, write_csv
-from analysis.style import plt, save_figure
+from analysis.io import InputError, Result, cli, load_results, out_dir, sweep_dir_parser
+from analysis.style import announce, plt, write_figure_and_table
 
 BASE_TICKS = [1, 2, 4, 8, 16, 24, 32, 64, 128]
 CSV_HEADER = ["task", "ratio", "results", "episodes", "success_rate", "success_se", "latency_mean_ms",
@@ -106,10 +106,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     sweep = Path(args.input)
     pts = points(load_results(sweep))
     out = out_dir(args.out, sweep)
-    written = save_figure(figure(pts), out, "freq_ratio")
-    written.append(write_csv(out / "freq_ratio.csv", CSV_HEADER, csv_rows(pts)))
-    for path in written:
-        print(f"wrote {path}")
+    announce(write_figure_and_table(figure(pts), out, "freq_ratio", "freq_ratio.csv", CSV_HEADER, csv_rows(pts)))
     return 0
 
 

@@ -15,8 +15,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
 
-from analysis.io import InputError, cli, eval_dirs, load_json, evaluate_cmd, write_csv
-from analysis.style import plt, save_figure
+from analysis.io import InputError, cli, eval_dirs, load_json, evaluate_cmd
+from analysis.style import announce, plt, write_figure_and_table
 
 CSV_HEADER = ["run", "setting", "weights", "step", "train_minutes", "episodes", "successes", "success_rate", "success_se"]
 STEP_SUFFIX = re.compile(r"-step_\d+$")
@@ -91,10 +91,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     run_dirs = [Path(r) for r in args.runs]
     pts = points(run_dirs)
     out = Path(args.out) if args.out else run_dirs[0]
-    written = save_figure(figure(pts), out, "learning_curve")
-    written.append(write_csv(out / "learning_curve.csv", CSV_HEADER, csv_rows(pts)))
-    for path in written:
-        print(f"wrote {path}")
+    announce(write_figure_and_table(figure(pts), out, "learning_curve", "learning_curve.csv", CSV_HEADER, csv_rows(pts)))
     return 0
 
 

@@ -14,9 +14,8 @@ from typing import Sequence
 
 import numpy as np
 
-from analysis.io import InputError, Latency, cli, display_name, eval_dirs, eval_meta, load_latency, out_dir, \
-    write_csv
-from analysis.style import plt, save_figure
+from analysis.io import InputError, Latency, cli, display_name, eval_dirs, eval_meta, load_latency, out_dir
+from analysis.style import announce, plt, write_figure_and_table
 
 CSV_HEADER = ["pattern", "groups", "count", "mean_ms", "min_ms", "max_ms"]
 
@@ -120,10 +119,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     meta = eval_meta(d)
     title = f"Per-step latency: {display_name(d, meta)}" + (f", {meta['task']}" if meta.get("task") else "")
     out = out_dir(args.out, Path(args.input))
-    written = save_figure(figure(lat, chosen, title), out, "timing")
-    written.append(write_csv(out / "timing.csv", CSV_HEADER, csv_rows(lat, chosen)))
-    for path in written:
-        print(f"wrote {path}")
+    announce(write_figure_and_table(figure(lat, chosen, title), out, "timing", "timing.csv", CSV_HEADER, csv_rows(lat, chosen)))
     return 0
 
 

@@ -73,3 +73,38 @@ def test_shipped_sweeps_expand_and_validate(tmp_path):
         s = load_sweep(ROOT / "sweeps" / f"{name}.yaml")
         trains, evals = jobs_of(s, plan_rows(s, tmp_path / "runs"))
         assert (len(trains), len(evals)) == (n_train, n_eval), name
+
+
+def test_progress_eta_times_each_kind_by_its_own_jobs(capsys):
+    from unifs.sweep.__main__ import Progress
+    from unifs.sweep.plan import Job
+
+    def job(kind: str, name: str) -> Job:
+        return Job(kind=kind, name=name, command=[], run_dir=Path("runs/x"), log=Path("runs/x/log"), done=False)
+
+    jobs = [job("train", "a"), job("eval", "1"), job("eval", "2"), job("eval", "3")]
+    progress = Progress(jobs)
+    progress(jobs[0], 0, 1800.0)  # a 30-min training says nothing about how long an evaluation takes
+    assert "ETA for the rest 0.0 min + 3 eval not yet timed" in capsys.readouterr().out
+    progress(jobs[1], 0, 120.0)
+    assert "[2/4] eval 1: ok in 120 s; ETA for the rest 4.0 min" in capsys.readouterr().out
+    progress(jobs[2], 1, 60.0)
+    out = capsys.readouterr().out
+    assert "FAILED (exit 1)" in out and "ETA for the rest 1.5 min" in out and progress.failed == [jobs[2]]
+
+
+def test_analysis_follows_what_the_rows_vary(monkeypatch, tmp_path):
+    """An ablation table only where rows differ in components; the frequency-ratio curve where ratios do."""
+    from unifs.sweep import __main__ as sweep_main
+
+    ran = []
+    monkeypatch.setattr(sweep_main.subprocess, "run", lambda cmd, **kw: ran.append(cmd[2]) or type("P", (), {"returncode": 0})())
+
+    def row(label, fsa, ratio):
+        return {"row": label, "task": "lift", "train_seed": 0, "fsa": fsa, "lvi": fsa, "mls": fsa, "ratio": ratio}
+
+    sweep_main.run_analysis(tmp_path, [row(f"{r}x", "true", r) for r in (1, 2, 4)])  # freq_ratio: one training
+    assert ran == ["analysis.freq_ratio"]
+    ran.clear()
+    sweep_main.run_analysis(tmp_path, [row("baseline", "false", 1), row("UniFS", "true", 16)])
+    assert ran == ["analysis.ablation_table", "analysis.freq_ratio"]

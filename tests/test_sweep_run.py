@@ -73,6 +73,8 @@ def test_killed_sweep_restarts_without_redoing_finished_runs(demos, tmp_path):
         rows = list(csv.DictReader(f))
     assert [r["row"] for r in rows] == ["baseline", "UniFS"]
     assert all(r["episodes"] == "1" for r in rows)
+    assert all(float(r["train_minutes"]) >= 0 and float(r["eval_minutes"]) > 0 for r in rows)  # measured, not blank
+    assert "Measured compute: " in (tmp_path / "out" / "mini" / "results.md").read_text()
     after = commands_run(tmp_path / "runs")
     assert after > before
     again = subprocess.run(sweep_cmd(sweep, tmp_path), cwd=ROOT, capture_output=True, text=True)

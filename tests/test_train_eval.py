@@ -4,6 +4,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import re
 import subprocess
 import sys
 import time
@@ -149,7 +150,7 @@ def test_nan_loss_stops_cleanly_and_keeps_the_last_checkpoint(demos, tmp_path, m
 
 
 EVAL_KEYS = {"success_rate", "per_episode", "per_task", "latency_ms", "theoretical_speedup", "schedule", "episodes",
-             "seed", "versions", "git_commit", "exec_horizon", "components", "task", "training_hash"}
+             "seed", "versions", "git_commit", "exec_horizon", "components", "task", "training_hash", "eval_seconds"}
 
 
 def test_evaluation_writes_every_field_and_repeats_exactly(demos, tmp_path):
@@ -198,3 +199,24 @@ def test_two_gloo_processes_match_one_process(demos, tmp_path):
     assert two.returncode == 0, two.stderr[-3000:]
     for a, b in zip(log_rows(tmp_path / "one"), log_rows(tmp_path / "two"), strict=True):
         assert float(a["loss"]) == pytest.approx(float(b["loss"]), rel=1e-5, abs=1e-6)
+
+
+def test_a_nan_on_one_process_stops_every_process(demos, tmp_path):
+    """One rank's NaN (demo 1's actions are NaN; the sampler's seed gives it to one rank at the first
+    step it is drawn) stops both ranks at the same step, instead of leaving the other in the all-reduce."""
+    import h5py
+    import shutil
+
+    bad = shutil.copy(demos, tmp_path / "nan_demo.hdf5")
+    with h5py.File(bad, "r+") as f:
+        f["data/demo_1/actions"][...] = float("nan")
+    cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node=2", "--master_port=29534", "-m", "unifs.train",
+           "experiments/unifs.yaml", *MICRO, f"data.path={bad}", "train.steps=6", "train.trajectories_per_batch=2",
+           f"run.dir={tmp_path / 'run'}"]
+    proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, env={**os.environ, "OMP_NUM_THREADS": "1"},
+                          timeout=300)
+    assert proc.returncode != 0
+    stops = re.findall(r"error: loss is nan at step (\d+) \(mean over 2 processes; this one's: ([^)]+)\)", proc.stderr)
+    assert len(stops) == 2, proc.stderr[-3000:]
+    assert stops[0][0] == stops[1][0]  # the same step on both ranks
+    assert sorted(own == "nan" for _, own in stops) == [False, True]  # one rank stopped on the other's NaN

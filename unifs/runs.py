@@ -48,16 +48,17 @@ def snapshot_path(run_dir: Path, step: int) -> Path:
     return run_dir / SNAPSHOTS / f"step_{step:06d}.pt"
 
 
-def evaluation_weights(run_dir: Path, weights: str, device) -> dict:
+def evaluation_weights(run_dir: Path, weights: str, device, mmap: bool = False) -> dict:
     """{"model": state dict, "step", "train_seconds", "file"} of what evaluation runs: `weights`
-    (relative to the run directory) or checkpoint.pt; a checkpoint's EMA weights when it has them."""
+    (relative to the run directory) or checkpoint.pt; a checkpoint's EMA weights when it has them.
+    `mmap` maps the file instead of reading it: for callers that only want the metadata."""
     import torch
 
     path = run_dir / (weights or CHECKPOINT)
     if not path.is_file():
         hint = "train it first with python -m unifs.train" if not weights else f"eval.weights={weights!r} names no file there"
         raise SpecError(f"{run_dir}: no {path.relative_to(run_dir)}; {hint}", "eval.weights" if weights else "")
-    ckpt = torch.load(path, map_location=device, weights_only=False)
+    ckpt = torch.load(path, map_location=device, weights_only=False, mmap=mmap)
     return {"model": ckpt["ema"] if "ema" in ckpt else ckpt["model"], "step": ckpt.get("step"), "train_seconds": ckpt.get("train_seconds"),
             "file": str(path.relative_to(run_dir)), "ema": "ema" in ckpt}
 

@@ -6,6 +6,7 @@ A LIBERO suite runs each of its tasks in a fresh worker process (one LIBERO env 
 from __future__ import annotations
 
 import subprocess
+import time
 from concurrent.futures import ProcessPoolExecutor
 from importlib import metadata
 from multiprocessing import get_context
@@ -65,7 +66,7 @@ def weights_info(spec: Spec, run_dir: Path) -> dict:
     if spec.eval.untrained:
         return {"file": None, "step": 0, "train_seconds": 0.0, "ema": False, "untrained": True,
                 "seed": spec.train.seed, "normalizer": "identity"}
-    weights = evaluation_weights(run_dir, spec.eval.weights, "cpu")
+    weights = evaluation_weights(run_dir, spec.eval.weights, "cpu", mmap=True)  # the tensors stay on disk
     return {k: weights[k] for k in ("file", "step", "train_seconds", "ema")}
 
 
@@ -157,11 +158,14 @@ def schedule_speedup(spec: Spec, intervals: list[int]) -> float:
 
 
 def git_commit() -> str:
+    """HEAD, with "+dirty" when tracked files differ from it (the code that ran is not that commit)."""
     try:
-        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=REPO, capture_output=True, text=True, check=True)
+        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=REPO, capture_output=True, text=True, check=True)
+        changed = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=REPO,
+                                 capture_output=True, text=True, check=True)
     except (OSError, subprocess.CalledProcessError):
         return "unknown (not a git checkout)"
-    return out.stdout.strip()
+    return head.stdout.strip() + ("+dirty" if changed.stdout.strip() else "")
 
 
 def versions(spec: Spec) -> dict[str, str]:
@@ -180,13 +184,16 @@ def evaluate(spec: Spec, run_dir: Path) -> Path:
     out = run_dir / "eval" / eval_label(spec)
     out.mkdir(parents=True, exist_ok=True)
     weights = weights_info(spec, run_dir)
+    start = time.perf_counter()
     episodes = run_all(spec, run_dir)
+    seconds = time.perf_counter() - start
     intervals = spec.inference_intervals()
     meta = {
         "label": out.name, "run_dir": str(run_dir), "training_hash": training_hash(spec), "task": spec.task.name,
         "schedule": {"name": (spec.eval.schedule or spec.schedule.name) if spec.components.fsa else "none (FSA off)",
                      "intervals": intervals},
         "weights": weights, "untrained": spec.eval.untrained,
+        "eval_seconds": round(seconds, 1), "workers": spec.eval.workers,
         "exec_horizon": spec.eval.exec_horizon, "seed": spec.eval.seed, "max_steps": spec.eval.max_steps or spec.task.horizon,
         "components": {"fsa": spec.components.fsa, "lvi": spec.components.lvi, "mls": spec.components.mls},
         "theoretical_speedup": schedule_speedup(spec, intervals),

@@ -10,6 +10,7 @@ import argparse
 import subprocess
 import sys
 import time
+from collections import Counter
 from pathlib import Path
 from typing import Sequence
 
@@ -21,28 +22,35 @@ from unifs.sweep.plan import Job, describe, jobs_of, plan_rows
 
 
 class Progress:
-    """Prints one line per finished job with overall progress and an ETA from the mean job time."""
+    """Prints one line per finished job with overall progress and an ETA: the jobs left of each kind
+    (train, eval) times the mean time of that kind's finished jobs (kinds take very different times)."""
 
-    def __init__(self, total: int):
-        self.total, self.finished, self.failed = total, 0, []
-        self.started = time.time()
+    def __init__(self, jobs: Sequence[Job]):
+        self.left = Counter(j.kind for j in jobs)
+        self.total, self.finished, self.failed = len(jobs), 0, []
+        self.seconds: dict[str, list[float]] = {}
 
     def __call__(self, job: Job, rc: int, seconds: float) -> None:
         self.finished += 1
+        self.left[job.kind] -= 1
+        self.seconds.setdefault(job.kind, []).append(seconds)
         if rc != 0:
             self.failed.append(job)
-        elapsed = time.time() - self.started
-        eta = elapsed / self.finished * (self.total - self.finished)
         status = "ok" if rc == 0 else f"FAILED (exit {rc}), log: {job.log}"
-        print(f"[{self.finished}/{self.total}] {job.kind} {job.name}: {status} in {seconds:.0f} s; "
-              f"ETA for the rest {eta / 60:.1f} min", flush=True)
+        print(f"[{self.finished}/{self.total}] {job.kind} {job.name}: {status} in {seconds:.0f} s; {self.eta()}", flush=True)
+
+    def eta(self) -> str:
+        timed = sum(n * sum(self.seconds[k]) / len(self.seconds[k]) for k, n in self.left.items() if n and k in self.seconds)
+        untimed = [f"{n} {k}" for k, n in self.left.items() if n and k not in self.seconds]
+        return f"ETA for the rest {timed / 60:.1f} min" + (f" + {', '.join(untimed)} not yet timed" if untimed else "")
 
 
 def run_analysis(out_dir: Path, rows: list[dict]) -> None:
     """The sweep's tables and plots, where the results have what they need."""
     commands = []
     cells = [(r["row"], r["task"], r["train_seed"]) for r in rows]
-    if len(set(cells)) > 1 and len(set(cells)) == len(cells):  # one result per table cell
+    components = {(r["fsa"], r["lvi"], r["mls"]) for r in rows}
+    if len(components) > 1 and len(set(cells)) == len(cells):  # rows differ in components, one result per cell
         commands.append("analysis.ablation_table")
     if len({r["ratio"] for r in rows}) > 1:
         commands.append("analysis.freq_ratio")
@@ -61,6 +69,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--runs-dir", default="runs", help="content-addressed store of trained runs")
     parser.add_argument("--out", default="sweeps_out", help="where results go (OUT/NAME/)")
     args = parser.parse_args(argv)
+    started = time.time()
     sweep = load_sweep(args.sweep)
     planned = plan_rows(sweep, Path(args.runs_dir))
     trains, evals = jobs_of(sweep, planned)
@@ -71,7 +80,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     out_dir.mkdir(parents=True, exist_ok=True)
     launcher = launcher_of(sweep.launcher, args.launcher, args.jobs, out_dir)
     todo_train = [j for j in trains if not j.done]
-    progress = Progress(len(todo_train) + sum(not j.done for j in evals))
+    progress = Progress(todo_train + [j for j in evals if not j.done])
     launcher.run(todo_train, progress)
     failed_hashes = {j.run_dir.name for j in progress.failed}
     todo_eval = [j for j in evals if not j.done and j.needs not in failed_hashes]
@@ -79,7 +88,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     rows = write_results(out_dir, planned)
     run_analysis(out_dir, rows)
     skipped = sum(1 for j in evals if not j.done and j.needs in failed_hashes)
-    print(f"results: {out_dir / 'results.csv'} ({len(rows)} of {len(planned)} rows)")
+    print(f"results: {out_dir / 'results.csv'} ({len(rows)} of {len(planned)} rows); "
+          f"this run took {(time.time() - started) / 60:.1f} min")
     if progress.failed or skipped:
         print(f"{len(progress.failed)} job(s) failed, {skipped} evaluation(s) skipped:", file=sys.stderr)
         for j in progress.failed:

@@ -11,7 +11,7 @@ from unifs.sweep.plan import Planned
 
 COLUMNS = ["row", "label", "task", "train_seed", "fsa", "lvi", "mls", "schedule", "intervals", "ratio",
            "exec_horizon", "episodes", "successes", "success_rate", "latency_mean_ms", "latency_min_ms",
-           "latency_max_ms", "latency_p50_ms", "latency_p95_ms", "theoretical_speedup", "training_hash", "eval_dir"]
+           "latency_max_ms", "latency_p50_ms", "latency_p95_ms", "theoretical_speedup", "train_minutes", "eval_minutes", "training_hash", "eval_dir"]
 
 
 def result_row(p: Planned) -> dict | None:
@@ -28,8 +28,24 @@ def result_row(p: Planned) -> dict | None:
         "ratio": max(intervals) // min(intervals), "exec_horizon": ev["exec_horizon"], "episodes": ev["episodes"],
         "successes": sum(e["success"] for e in ev["per_episode"]), "success_rate": round(ev["success_rate"], 4),
         **{f"latency_{k}_ms": round(lat[k], 3) for k in ("mean", "min", "max", "p50", "p95")},
-        "theoretical_speedup": round(ev["theoretical_speedup"], 3), "training_hash": p.hash, "eval_dir": str(p.eval_dir),
+        "theoretical_speedup": round(ev["theoretical_speedup"], 3),
+        "train_minutes": minutes(ev["weights"].get("train_seconds")), "eval_minutes": minutes(ev.get("eval_seconds")),
+        "training_hash": p.hash, "eval_dir": str(p.eval_dir),
     }
+
+
+def minutes(seconds: float | None) -> float | str:
+    """Measured job time in minutes; blank where the file predates the field."""
+    return "" if seconds is None else round(seconds / 60, 3)
+
+
+def compute_summary(rows: list[dict]) -> str:
+    """Measured compute of the evaluated rows: each training once (rows share trained runs)."""
+    trainings = {r["training_hash"]: r["train_minutes"] for r in rows}
+    train = [m for m in trainings.values() if m != ""]
+    evals = [r["eval_minutes"] for r in rows if r["eval_minutes"] != ""]
+    return (f"Measured compute: {sum(train):.1f} min of training ({len(train)} of {len(trainings)} trained runs "
+            f"timed), {sum(evals):.1f} min of evaluation ({len(evals)} of {len(rows)} rows timed).")
 
 
 def write_results(out_dir: Path, planned: list[Planned]) -> list[dict]:
@@ -50,4 +66,6 @@ def markdown(rows: list[dict], planned: int) -> str:
         lines.append(f"| {r['label']} | {r['task']} | {r['schedule']} ({r['intervals']}) | {r['episodes']} | "
                      f"{100 * r['success_rate']:.1f}% | {r['latency_mean_ms']:.2f} | {r['latency_p95_ms']:.2f} | "
                      f"{r['theoretical_speedup']:.2f} |")
+    if rows:
+        lines += ["", compute_summary(rows)]
     return "\n".join(lines) + "\n"

@@ -123,15 +123,18 @@ def train_step(module, opt, sched, data: "TrainingData", spec: Spec, world: Worl
     obs, targets = data.next_batch()
     with torch.autocast("cuda", dtype=torch.bfloat16, enabled=world.device.type == "cuda"):  # fp32 on CPU: faster there
         loss, levels = module(obs, targets)
-    if not torch.isfinite(loss):
-        raise NonFiniteLoss(f"loss is {loss.item()} at step {sched.last_epoch + 1}; the last good checkpoint is kept")
+    # the mean over processes is non-finite wherever one process's loss is: all of them stop together
+    # (a process that stopped alone would leave the others waiting in the gradient all-reduce)
+    loss_value = mean_across(world, loss.detach()).item()
+    if not torch.isfinite(torch.tensor(loss_value)):
+        where = "" if world.size == 1 else f" (mean over {world.size} processes; this one's: {loss.item()})"
+        raise NonFiniteLoss(f"loss is {loss_value} at step {sched.last_epoch + 1}{where}; the last good checkpoint is kept")
     opt.zero_grad(set_to_none=True)
     loss.backward()
     if spec.train.grad_clip > 0:
         nn.utils.clip_grad_norm_(module.parameters(), spec.train.grad_clip)
     opt.step()
     sched.step()
-    loss_value = mean_across(world, loss.detach()).item()
     return loss_value, {k: mean_across(world, v.detach()).item() for k, v in levels.items()}
 
 
