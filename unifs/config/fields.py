@@ -44,3 +44,9 @@ def is_training_field(f: dataclasses.Field) -> bool:
 def at_neutral(f: dataclasses.Field, value: Any) -> bool:
     """The knob declares a neutral value and holds it."""
     return "neutral" in f.metadata and value == f.metadata["neutral"]
+
+
+def knob_at_neutral(section: Any, name: str) -> bool:
+    """`at_neutral` for the knob `name` of a schema section instance."""
+    field = next(f for f in dataclasses.fields(section) if f.name == name)
+    return at_neutral(field, getattr(section, name))

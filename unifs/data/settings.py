@@ -6,13 +6,15 @@ import hashlib
 import json
 from pathlib import Path
 
+from unifs.config.fields import knob_at_neutral
+
 
 def fingerprint(spec) -> dict:
     """What decides attempt i of a collection (the number of episodes only decides how many)."""
     out = {"task": dataclasses.asdict(spec.task), "noise": spec.collect.noise, "seed": spec.collect.seed}
     if spec.collect.steps_after_success:  # only when set: files collected before the knob existed still match
         out["steps_after_success"] = spec.collect.steps_after_success
-    if spec.collect.grasp_steps != 10:  # the same: 10 was the fixed hold before the knob existed
+    if not knob_at_neutral(spec.collect, "grasp_steps"):  # the same, at the knob's declared neutral value
         out["grasp_steps"] = spec.collect.grasp_steps
     return out
 

@@ -59,6 +59,7 @@ def hold(env: TaskEnv, point: np.ndarray, gripper: float, steps: int, ori: np.nd
 
 
 SETTLED = 5e-4  # metres per step: fingers moving less than this have closed on the object
+FIXED_GRASP = 10  # steps of the original expert's closing hold (collect.grasp_steps' default)
 
 
 def close_gripper(env: TaskEnv, point: np.ndarray, steps: int, ori: np.ndarray | None = None,
@@ -154,7 +155,7 @@ SCRIPTS: dict[str, Callable[[TaskEnv, int], Actions]] = {"LiftExpert": lift, "St
 class Expert:
     """Steps a task script; once it is finished, sends no motion and keeps the last gripper command."""
 
-    def __init__(self, env: TaskEnv, grasp_steps: int = 10):
+    def __init__(self, env: TaskEnv, grasp_steps: int = FIXED_GRASP):
         self.env = env
         self.script = SCRIPTS[env.info.expert](env, grasp_steps)
         self.last = np.zeros(7)
@@ -168,6 +169,6 @@ class Expert:
         return action.copy()
 
 
-def make_expert(env: TaskEnv, grasp_steps: int = 10) -> Expert:
+def make_expert(env: TaskEnv, grasp_steps: int = FIXED_GRASP) -> Expert:
     """An expert for the episode `env` was just reset to (`grasp_steps`: see `close_gripper`)."""
     return Expert(env, grasp_steps)

@@ -5,7 +5,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .experts import make_expert
+from .experts import FIXED_GRASP, make_expert
 from .task_env import TaskEnv
 
 LOW_DIM = ("ee_pos", "ee_ori", "gripper_states", "joint_states")
@@ -31,7 +31,7 @@ def noisy(action: np.ndarray, rng: np.random.Generator, noise: float) -> np.ndar
 
 
 def expert_episode(env: TaskEnv, seed: int, noise: float = 0.0, record: bool = True,
-                   steps_after_success: int = 0, grasp_steps: int = 10) -> Episode:
+                   steps_after_success: int = 0, grasp_steps: int = FIXED_GRASP) -> Episode:
     """Run the task's expert from `reset(seed)` until success (and `steps_after_success` more steps
     of it, recorded too) or the horizon.
 

@@ -1,6 +1,7 @@
 """The training loop: temporal batches, FFR (inside the policy), MLS, AdamW, checkpoints, resume."""
 from __future__ import annotations
 
+import math
 import sys
 import time
 from pathlib import Path
@@ -126,7 +127,7 @@ def train_step(module, opt, sched, data: "TrainingData", spec: Spec, world: Worl
     # the mean over processes is non-finite wherever one process's loss is: all of them stop together
     # (a process that stopped alone would leave the others waiting in the gradient all-reduce)
     loss_value = mean_across(world, loss.detach()).item()
-    if not torch.isfinite(torch.tensor(loss_value)):
+    if not math.isfinite(loss_value):
         where = "" if world.size == 1 else f" (mean over {world.size} processes; this one's: {loss.item()})"
         raise NonFiniteLoss(f"loss is {loss_value} at step {sched.last_epoch + 1}{where}; the last good checkpoint is kept")
     opt.zero_grad(set_to_none=True)
