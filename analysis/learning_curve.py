@@ -62,6 +62,16 @@ def points(run_dirs: Sequence[Path]) -> list[Point]:
     return sorted(unique.values(), key=lambda p: (p.run, p.setting, p.step))
 
 
+def only_settings(pts: list[Point], settings: Sequence[str]) -> list[Point]:
+    if not settings:
+        return pts
+    kept = [p for p in pts if p.setting in settings]
+    if not kept:
+        found = ", ".join(sorted({p.setting for p in pts}))
+        raise InputError(f"--setting {' '.join(settings)}: no evaluation has that setting; the runs have: {found}")
+    return kept
+
+
 def figure(pts: list[Point]) -> plt.Figure:
     fig, ax = plt.subplots(figsize=(6.0, 3.6))
     lines = sorted({(p.run, p.setting) for p in pts})
@@ -87,9 +97,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m analysis.learning_curve", description=__doc__.split("\n\n")[1])
     parser.add_argument("runs", nargs="+", metavar="RUN_DIR")
     parser.add_argument("--out", help="output directory (default: the first RUN_DIR)")
+    parser.add_argument("--setting", action="append", default=[], metavar="LABEL",
+                        help="keep only this evaluation setting (eval label without -step_N; repeatable; default: all)")
     args = parser.parse_args(argv)
     run_dirs = [Path(r) for r in args.runs]
-    pts = points(run_dirs)
+    pts = only_settings(points(run_dirs), args.setting)
     out = Path(args.out) if args.out else run_dirs[0]
     announce(write_figure_and_table(figure(pts), out, "learning_curve", "learning_curve.csv", CSV_HEADER, csv_rows(pts)))
     return 0

@@ -57,3 +57,11 @@ def test_runs_without_timed_evaluations_are_refused(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "analysis.learning_curve", str(tmp_path / "nope")], cwd=ROOT,
                           capture_output=True, text=True)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
+
+
+def test_setting_filter_keeps_the_named_settings_and_names_the_others():
+    pts = [learning_curve.Point("r", s, "checkpoint.pt", 10, 1.0, 2, 1) for s in ("train-h4", "ratio_1x-h4")]
+    assert [p.setting for p in learning_curve.only_settings(pts, ["train-h4"])] == ["train-h4"]
+    assert learning_curve.only_settings(pts, []) == pts
+    with pytest.raises(InputError, match="no evaluation has that setting; the runs have: ratio_1x-h4, train-h4"):
+        learning_curve.only_settings(pts, ["train-h8"])

@@ -182,6 +182,8 @@ def test_bad_files_and_choices(exp):
         load_spec(UNIFS, ["eval.schedule=ratio_3x"])
     with pytest.raises(SpecError, match=r"expected one of cosine, constant"):
         load_spec(UNIFS, ["train.lr_schedule=linear"])
+    with pytest.raises(SpecError, match=r"train.ffr='lazy': expected one of sparse, dense"):
+        load_spec(UNIFS, ["train.ffr=lazy"])
 
 
 @pytest.mark.parametrize("args, rc, out, err", [
@@ -242,7 +244,7 @@ def test_training_hash_ignores_eval_run_and_labels_but_not_training_fields():
         assert training_hash(load_spec(UNIFS, [ov])) != base, ov
     assert training_hash(load_spec(UNIFS)) == base  # stable across loads
     diff = training_diff(load_spec(UNIFS), load_spec(UNIFS, ["train.steps=1", "eval.episodes=2"]))
-    assert diff == ["train.steps: 5000 -> 1"]
+    assert diff == ["train.steps: 8000 -> 1"]
 
 
 def test_shipped_experiments_compose():

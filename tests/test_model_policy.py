@@ -33,6 +33,27 @@ def test_engine_equals_ffr_training_forward(variant):
     assert (plain - chunks).abs().max() > 1e-4
 
 
+@pytest.mark.parametrize("variant", list(VARIANTS))
+def test_sparse_ffr_gives_dense_ffr_values_and_gradients(variant):
+    """Running each cached unit at its block starts only is Algorithm 2 without the thrown-away
+    work: same chunks, same loss, same gradient of every parameter (K' = 12 leaves the 8- and
+    16-intervals a partial last block)."""
+    policy = micro_policy(**VARIANTS[variant])
+    obs, target = temporal_batch(policy, b=2, k=12), torch.randn(2, 12, 8, 7)
+    grads = []
+    for sparse in (False, True):
+        policy.zero_grad()
+        loss, _ = policy.loss(obs, target, sparse=sparse)
+        loss.backward()
+        grads.append({n: p.grad.clone() for n, p in policy.named_parameters() if p.grad is not None})
+        if not sparse:
+            dense_loss = loss.detach()
+    torch.testing.assert_close(loss.detach(), dense_loss, rtol=0, atol=1e-6)
+    assert grads[0].keys() == grads[1].keys()
+    for name in grads[0]:
+        torch.testing.assert_close(grads[1][name], grads[0][name], rtol=1e-4, atol=1e-6, msg=name)
+
+
 def test_every_interval_one_equals_the_plain_forward():
     policy = micro_policy()
     obs = temporal_batch(policy, k=6)
@@ -132,6 +153,23 @@ def test_chunk_actions_differ_and_gate_starts_closed():
     assert (chunk[0] - chunk[1:]).abs().amax() > 1e-4  # learned positions: the T actions are not identical
 
 
+def test_a_closed_gate_starves_the_raw_path_and_gate_init_opens_it():
+    """tanh(0) = 0 cuts the raw tokens' projections off from the loss (why the CPU default trains
+    from model.expert.gate_init = 1); an open gate gives them gradient from the first step."""
+    def raw_grad(gate_init: float) -> float:
+        spec = micro_spec()
+        spec.model.expert.gate_init = gate_init
+        torch.manual_seed(0)
+        policy = build_policy(spec)
+        assert all(block.gate.item() == gate_init for block in policy.expert.blocks)
+        loss, _ = policy.loss(temporal_batch(policy, b=1, k=4), torch.randn(1, 4, 8, 7))
+        loss.backward()
+        return sum(float(p.grad.abs().sum()) for b in policy.expert.blocks for p in b.kv_raw.parameters())
+
+    assert raw_grad(0.0) == 0.0
+    assert raw_grad(1.0) > 0.0
+
+
 def test_last_hidden_exposes_every_layer():
     policy = micro_policy()
     engine = InferenceEngine(policy, policy.intervals)
@@ -215,3 +253,27 @@ def test_bad_model_configs_are_refused():
     spec.model.llm.vocab_size = 100
     with pytest.raises(SpecError, match="vocab_size"):
         spec.validate()
+    spec = micro_spec()
+    spec.model.dinov2.pos_init = "fourier"
+    with pytest.raises(SpecError, match="model.dinov2.pos_init='fourier': expected random or sincos"):
+        spec.validate()
+
+
+def test_sincos_position_init_gives_every_patch_its_own_row_and_column_code():
+    from unifs.model.vision import sincos_2d
+
+    table = sincos_2d(4, 8)  # 4 x 4 grid, width 8: sin(row), cos(row), sin(col), cos(col) at 2 frequencies
+    row, col = 2, 3
+    r, c = torch.tensor(float(row)), torch.tensor(float(col))  # frequency 1 sits in columns 0, 2, 4, 6
+    torch.testing.assert_close(table[row * 4 + col, [0, 2, 4, 6]], torch.stack([r.sin(), r.cos(), c.sin(), c.cos()]))
+    assert torch.cdist(table, table).add(torch.eye(16)).min() > 0.1  # all 16 codes distinct
+    spec = micro_spec()
+    for tower in (spec.model.dinov2, spec.model.siglip):
+        tower.pos_init = "sincos"
+    policy = build_policy(spec)
+    grid = spec.model.image_size // spec.model.dinov2.patch_size
+    dino, siglip = policy.towers["dinov2"].embeddings, policy.towers["siglip"].embeddings
+    torch.testing.assert_close(dino.position_embeddings[0, 1:], sincos_2d(grid, 32))
+    assert dino.position_embeddings[0, 0].abs().max() == 0  # the CLS slot
+    torch.testing.assert_close(siglip.position_embedding.weight, sincos_2d(grid, 32))
+    assert dino.position_embeddings.requires_grad  # an initialisation: still learned

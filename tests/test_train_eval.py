@@ -10,6 +10,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 
@@ -220,3 +221,18 @@ def test_a_nan_on_one_process_stops_every_process(demos, tmp_path):
     assert len(stops) == 2, proc.stderr[-3000:]
     assert stops[0][0] == stops[1][0]  # the same step on both ranks
     assert sorted(own == "nan" for _, own in stops) == [False, True]  # one rank stopped on the other's NaN
+
+
+def test_action_fit_measures_correlation_and_shrinkage(demos, tmp_path):
+    from unifs.evaluate import action_fit
+
+    true = np.stack([np.linspace(-1, 1, 20), np.zeros(20)], axis=1)
+    rows = action_fit.fit(np.stack([0.5 * true[:, 0] + 0.1, np.full(20, 0.3)], axis=1), true)
+    assert rows[0]["corr"] == pytest.approx(1.0) and rows[0]["slope"] == pytest.approx(0.5)
+    assert rows[1]["corr"] is None and rows[1]["slope"] is None and rows[1]["mae"] == pytest.approx(0.3)
+    run_dir = train_run(spec_for(demos, tmp_path / "fit", "train.steps=2"))
+    assert action_fit.main([str(run_dir), str(demos), "--demos", "0:2", "--until", "6", "--horizon", "2"]) == 0
+    report = json.loads((run_dir / "action_fit.json").read_text())
+    assert report["demos"] == [0, 2] and report["steps"] == [0, 3] and [r["dim"] for r in report["dims"]][:3] == ["dx", "dy", "dz"]
+    with pytest.raises(SpecError, match="--demos 0:5: the file has demos 0 to 1"):
+        action_fit.main([str(run_dir), str(demos), "--demos", "0:5"])

@@ -67,11 +67,12 @@ def time_cycles(full: InferenceEngine, cached: InferenceEngine, episode: Observa
     return full.history, cached.history
 
 
-def train_step_ms(policy, batch: Observation, target: torch.Tensor, intervals: list[int]) -> tuple[float, float]:
+def train_step_ms(policy, batch: Observation, target: torch.Tensor, intervals: list[int],
+                  sparse: bool = False) -> tuple[float, float]:
     """(wall ms, process CPU ms) of one forward + loss + backward."""
     start, cpu_start = time.perf_counter(), time.process_time()
     policy.zero_grad(set_to_none=True)
-    loss, _ = policy.loss(batch, target, intervals)
+    loss, _ = policy.loss(batch, target, intervals, sparse=sparse)
     loss.backward()
     if target.device.type == "cuda":
         torch.cuda.synchronize(target.device)
@@ -79,7 +80,8 @@ def train_step_ms(policy, batch: Observation, target: torch.Tensor, intervals: l
 
 
 def ffr_overhead(policy, spec, device, repeats: int) -> dict:
-    """Train step (forward, loss, backward) with the training schedule's FFR over every interval 1."""
+    """Train step (forward, loss, backward) with the training schedule's dense FFR over every
+    interval 1 (the cost of FFR's bookkeeping), and sparse FFR (what training runs) over the same."""
     b, k = spec.train.trajectories_per_batch, spec.data.samples_per_traj
     batch = random_episode(policy, k, len(spec.task.cameras), spec.task.camera_size, "lift", b).to(device)
     target = torch.randn(b, k, policy.cfg.chunk_size, policy.cfg.action_dim, device=device)
@@ -87,15 +89,19 @@ def ffr_overhead(policy, spec, device, repeats: int) -> dict:
     policy.train()
     for intervals in (ones, policy.intervals):  # warm-up
         train_step_ms(policy, batch, target, intervals)
-    with_ffr, without = [], []
+    train_step_ms(policy, batch, target, policy.intervals, sparse=True)
+    with_ffr, without, sparse = [], [], []
     for _ in range(repeats):
         with_ffr.append(train_step_ms(policy, batch, target, policy.intervals))
         without.append(train_step_ms(policy, batch, target, ones))
+        sparse.append(train_step_ms(policy, batch, target, policy.intervals, sparse=True))
     policy.eval()
     policy.zero_grad(set_to_none=True)
-    ratio = lambda i: statistics.median(w[i] for w in with_ffr) / statistics.median(w[i] for w in without)
-    return {"ffr_overhead": ratio(0), "ffr_overhead_cpu": ratio(1), "train_ms_ffr": [w[0] for w in with_ffr],
-            "train_ms_no_fsa": [w[0] for w in without], "train_batch": [b, k]}
+    ratio = lambda runs, i: statistics.median(w[i] for w in runs) / statistics.median(w[i] for w in without)
+    return {"ffr_overhead": ratio(with_ffr, 0), "ffr_overhead_cpu": ratio(with_ffr, 1),
+            "sparse_ffr_ratio": ratio(sparse, 0), "train_ms_ffr": [w[0] for w in with_ffr],
+            "train_ms_no_fsa": [w[0] for w in without], "train_ms_sparse_ffr": [w[0] for w in sparse],
+            "train_batch": [b, k]}
 
 
 @torch.no_grad()
@@ -164,7 +170,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     result["exactness_positions"] = positions
     Path(args.out).write_text(json.dumps(result, indent=1))
     keys = ("full_ms", "mean_ms", "fastest_ms", "slowest_ms", "measured_speedup", "theoretical_speedup",
-            "efficiency", "cpu_measured_speedup", "cpu_efficiency", "ffr_overhead", "ffr_overhead_cpu", "max_abs_diff")
+            "efficiency", "cpu_measured_speedup", "cpu_efficiency", "ffr_overhead", "ffr_overhead_cpu", "sparse_ffr_ratio",
+            "max_abs_diff")
     print(json.dumps({k: result.get(k) for k in keys}, indent=1))
     return 0
 

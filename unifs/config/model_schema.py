@@ -19,6 +19,9 @@ class TowerConfig:
     patch_size: int = knob(8, "patch size in pixels (image_size must be a multiple)")
     layer_groups: list[int] = knob([0, 0, 1, 2], "frequency group of each layer (len = num_layers, non-decreasing)")
     pretrained_dir: str = knob("", "local directory to load weights from (from_pretrained); empty = random init")
+    pos_init: str = knob("random", "position embeddings of a tower built from scratch: random (transformers' init) | "
+                         "sincos (2D sine-cosine table, MAE-style; still learned); ignored with pretrained_dir",
+                         neutral="random")
 
 
 @dataclass
@@ -43,6 +46,10 @@ class ExpertConfig:
 
     num_heads: int = knob(4, "attention heads per expert block (width = llm.hidden_size)")
     intermediate_size: int = knob(128, "MLP width of an expert block")
+    # VLA-Adapter opens the gate from 0 on pretrained backbones. From scratch a closed gate starves
+    # the raw path: its projections get no gradient while tanh(gate) = 0, and the gate barely moves.
+    gate_init: float = knob(0.0, "initial value of each block's raw-token gate parameter (the output is scaled by tanh of it)",
+                            neutral=0.0)
 
 
 @dataclass
@@ -91,6 +98,8 @@ class ModelConfig:
             if any(b < a for a, b in zip(lg, lg[1:])) or min(lg) < 0:
                 raise SpecError(f"{name}.layer_groups must be non-negative and non-decreasing (deeper is slower), got {lg}")
         for n, t in towers.items():
+            if t.pos_init not in ("random", "sincos"):
+                raise SpecError(f"{path}.{n}.pos_init={t.pos_init!r}: expected random or sincos", f"{path}.{n}.pos_init")
             if self.image_size % t.patch_size:
                 raise SpecError(f"{path}.image_size={self.image_size} is not a multiple of {path}.{n}.patch_size={t.patch_size}")
         vision_depth = min(depths)

@@ -34,7 +34,7 @@ class ComponentsConfig:
 class TrainConfig:
     """Optimisation."""
 
-    steps: int = knob(5000, "optimizer steps (the CPU default: about 32 min on 2 cores, docs/benchmarks.md)")
+    steps: int = knob(8000, "optimizer steps (the CPU default: UniFS about 28 min on 2 cores, docs/benchmarks.md)")
     trajectories_per_batch: int = knob(2, "trajectories per global batch (batch = this x data.samples_per_traj)")
     lr: float = knob(3.0e-4, "peak learning rate (AdamW)")
     lr_schedule: str = knob("cosine", "cosine (warm-up then cosine to lr_min) | constant")
@@ -42,6 +42,11 @@ class TrainConfig:
     warmup_steps: int = knob(100, "linear warm-up steps")
     weight_decay: float = knob(0.01, "AdamW weight decay")
     grad_clip: float = knob(1.0, "max global gradient norm; 0 = off")
+    ffr: str = knob(
+        "sparse", "sparse: run each cached layer only at its block starts and copy the result over the block "
+        "(same loss and gradients as dense, fewer FLOPs) | dense: Algorithm 2 as written, every layer at every "
+        "position, then replace", training=False,
+    )
     ema_decay: float = knob(
         0.999, "exponential moving average of the weights, evaluated instead of the raw ones; decay per "
         "step, warmed up as min(ema_decay, (1 + step) / (10 + step)); 0 = off (evaluate the raw weights)",
@@ -109,7 +114,7 @@ class Spec:
         check_intervals(self.schedule.intervals, "schedule.intervals", self.model.num_groups())
         if self.eval.intervals:
             check_intervals(self.eval.intervals, "eval.intervals", self.model.num_groups())
-        choices = {"lr_schedule": ("cosine", "constant"), "device": ("auto", "cpu", "cuda")}
+        choices = {"lr_schedule": ("cosine", "constant"), "ffr": ("sparse", "dense"), "device": ("auto", "cpu", "cuda")}
         for key, valid in choices.items():
             if getattr(self.train, key) not in valid:
                 raise SpecError(f"train.{key}={getattr(self.train, key)!r}: expected one of {', '.join(valid)}", f"train.{key}")

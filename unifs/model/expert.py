@@ -3,9 +3,10 @@
 The T chunk tokens start from learned per-position embeddings (so the T actions can differ). Each
 block lets the chunk tokens attend, in one softmax, to themselves, to the ActionQuery states of its
 latent (LLM latents only) and to a proprio token; and, in a second attention whose output is scaled
-by tanh(gate) (gate initialised to 0, so the block starts without it), to the raw tokens of its
-latent. A separate gated attention keeps the raw tokens from stealing softmax mass while the gate
-is closed (scaling the raw scores instead, as VLA-Adapter does, would attend to them uniformly).
+by tanh(gate) (gate initialised to `model.expert.gate_init`; at 0, VLA-Adapter's choice, the block
+starts without it), to the raw tokens of its latent. A separate gated attention keeps the raw
+tokens from stealing softmax mass while the gate is closed (scaling the raw scores instead, as
+VLA-Adapter does, would attend to them uniformly).
 The main attention's sources share one key/value projection; the raw tokens (vision or LLM width)
 have their own, which also projects vision latents to the expert width.
 """
@@ -25,7 +26,8 @@ def attend(q: torch.Tensor, kv: torch.Tensor, heads: int, valid: torch.Tensor | 
 
 
 class ExpertBlock(nn.Module):
-    def __init__(self, width: int, heads: int, mlp: int, raw_dim: int, has_queries: bool, dropout: float):
+    def __init__(self, width: int, heads: int, mlp: int, raw_dim: int, has_queries: bool, dropout: float,
+                 gate_init: float = 0.0):
         super().__init__()
         self.heads, self.has_queries = heads, has_queries
         self.norm = nn.LayerNorm(width)
@@ -34,7 +36,7 @@ class ExpertBlock(nn.Module):
         self.q = nn.Linear(width, 2 * width)  # one query projection for each of the two attentions
         self.kv = nn.Linear(width, 2 * width)  # chunk tokens, ActionQuery states and proprio token share it
         self.kv_raw = nn.Linear(raw_dim, 2 * width)
-        self.gate = nn.Parameter(torch.zeros(1))
+        self.gate = nn.Parameter(torch.full((1,), float(gate_init)))
         self.out = nn.Linear(width, width)
         self.norm_mlp = nn.LayerNorm(width)
         self.mlp = nn.Sequential(nn.Linear(width, mlp), nn.GELU(), nn.Linear(mlp, width))
@@ -54,12 +56,12 @@ class ExpertBlock(nn.Module):
 
 class ActionExpert(nn.Module):
     def __init__(self, width: int, heads: int, mlp: int, raw_dims: list[int], has_queries: list[bool],
-                 chunk_size: int, action_dim: int, proprio_dim: int, dropout: float):
+                 chunk_size: int, action_dim: int, proprio_dim: int, dropout: float, gate_init: float = 0.0):
         super().__init__()
         self.chunk = nn.Parameter(torch.randn(chunk_size, width) * 0.02)
         self.proprio = nn.Linear(proprio_dim, width)
         self.blocks = nn.ModuleList(
-            ExpertBlock(width, heads, mlp, d, q, dropout) for d, q in zip(raw_dims, has_queries)
+            ExpertBlock(width, heads, mlp, d, q, dropout, gate_init) for d, q in zip(raw_dims, has_queries)
         )
         self.head = nn.Sequential(nn.LayerNorm(width), nn.Linear(width, action_dim))
 

@@ -1,10 +1,11 @@
 """UniFSPolicy: the whole model as an ordered list of cached computations ("units").
 
 Every unit has a name, a frequency group and a function of the state (a dict of tensors with one
-leading sample dim N). Training runs every unit over all N = B*K' samples and applies FFR to each
-unit's output with its group's interval (so position t holds what cached inference holds at step
-t); the inference engine runs the same units over one sample, only those of due groups, and keeps
-the others' outputs. One code path for both is what makes the exactness invariant hold.
+leading sample dim N). Training applies FFR with each unit's group interval over the N = B*K'
+samples (so position t holds what cached inference holds at step t): a unit runs at its block
+starts and is copied over each block (sparse), or runs everywhere and is then replaced (dense); the
+inference engine runs the same units over one sample, only those of due groups, and keeps the
+others' outputs. One code path for both is what makes the exactness invariant hold.
 
 Unit order: for each tower: embed, layers; then llm.input, LLM layers; then the proprio token
 (group 0: every step) and the expert blocks.
@@ -22,7 +23,7 @@ from torch import nn
 from unifs.config.model_schema import ModelConfig
 
 from .expert import ActionExpert
-from .ffr import ffr
+from .ffr import ffr, ffr_index
 from .inputs import Observation
 from .llm import LanguageModel
 from .schedule import Schedule
@@ -55,7 +56,7 @@ class UniFSPolicy(nn.Module):
             self.llm.width, cfg.expert.num_heads, cfg.expert.intermediate_size,
             [vision_width if lat.source == "vision" else self.llm.width for lat in latents],
             [lat.source == "llm" for lat in latents],
-            cfg.chunk_size, cfg.action_dim, cfg.proprio_dim, cfg.dropout,
+            cfg.chunk_size, cfg.action_dim, cfg.proprio_dim, cfg.dropout, cfg.expert.gate_init,
         )
         self.units = self._units()
 
@@ -70,7 +71,7 @@ class UniFSPolicy(nn.Module):
                       for i, g in enumerate(groups)]
         groups = self.schedule.llm_groups
         last = tuple(f"{n}.{len(t.layers) - 1}" for n, t in self.towers.items())
-        units.append(Unit("llm.input", groups[0], last + ("text_ids",), self._llm_input))
+        units.append(Unit("llm.input", groups[0], last + ("images", "text_ids"), self._llm_input))
         units += [Unit(f"llm.{i}", g, (f"llm.{i - 1}" if i else "llm.input", "llm.mask"), partial(self._llm_layer, i))
                   for i, g in enumerate(groups)]
         units.append(Unit("expert.proprio", 0, ("proprio",), self._proprio_token))
@@ -103,7 +104,7 @@ class UniFSPolicy(nn.Module):
 
     def _expert_block(self, i: int, s: State) -> torch.Tensor:
         lat = self.schedule.expert_latents[i]
-        x = s[f"expert.{i - 1}"] if i else self.expert.start(s["proprio"].shape[0])
+        x = s[f"expert.{i - 1}"] if i else self.expert.start(s["expert.proprio"].shape[0])
         if lat.source == "vision":
             raw, valid, queries = self.vision_tokens(s, lat.layer), None, None
         else:
@@ -112,12 +113,14 @@ class UniFSPolicy(nn.Module):
         return self.expert.blocks[i](x, raw, valid, queries, s["expert.proprio"])
 
     def run(self, state: State, due: Callable[[Unit], bool] = lambda u: True,
-            after: Callable[[Unit, str, torch.Tensor], torch.Tensor] = lambda u, k, h: h) -> State:
-        """Run the due units in order, writing `after(unit, key, output)` into `state` (in place)."""
+            after: Callable[[Unit, str, torch.Tensor], torch.Tensor] = lambda u, k, h: h,
+            call: Callable[[Unit, State], torch.Tensor | State] = lambda u, s: u.fn(s)) -> State:
+        """Run the due units in order (`call(unit, state)`), writing `after(unit, key, output)` into
+        `state` (in place)."""
         for unit in self.units:
             if not due(unit):
                 continue
-            out = unit.fn(state)
+            out = call(unit, state)
             for key, value in (out.items() if isinstance(out, dict) else [(unit.name, out)]):
                 state[key] = after(unit, key, value)
         return state
@@ -127,32 +130,32 @@ class UniFSPolicy(nn.Module):
     def tokenize(self, texts: list[str]) -> torch.Tensor:
         return self.tokenizer(list(texts))
 
-    def forward_train(self, obs: Observation, intervals: list[int] | None = None) -> list[torch.Tensor]:
-        """One decoded chunk (B, K', T, D) per MLS group, FFR along K' with the training intervals."""
+    def forward_train(self, obs: Observation, intervals: list[int] | None = None,
+                      sparse: bool = True) -> list[torch.Tensor]:
+        """One decoded chunk (B, K', T, D) per MLS group, FFR along K' with the training intervals.
+
+        Dense is Algorithm 2 as written: every unit over all B*K' samples, then FFR. Sparse runs a
+        unit of interval n over its block starts only (every n-th position, whose inputs are the
+        ones dense FFR keeps) and copies each result over its block: the same values and gradients
+        (the positions dense throws away get no gradient), about 1 / n of the unit's FLOPs.
+        """
         if len(obs.leading_shape) != 2:
             raise ValueError(f"forward_train wants leading dims (B, K'), got {obs.leading_shape}")
         b, k = obs.leading_shape
         intervals = self.intervals if intervals is None else self.schedule.check(intervals)
-        # block size over which each state tensor is known to be constant along K'
-        constant = {"images": 1, "proprio": 1, "text_ids": 1}
-
-        def replace(unit: Unit, key: str, h: torch.Tensor) -> torch.Tensor:
-            n = intervals[unit.group]
-            # a unit whose inputs are all constant over its blocks is itself: FFR would change nothing
-            skip = all(constant[k] % n == 0 for k in unit.reads)
-            constant[key] = n
-            return h if skip else ffr(h.unflatten(0, (b, k)), n, dim=1).flatten(0, 1)
-
-        state = self.run(obs.flat(), after=replace)
+        if sparse:
+            state = self.run(obs.flat(), call=lambda unit, s: run_at_block_starts(unit, s, b, k, intervals[unit.group]))
+        else:
+            state = self.run(obs.flat(), after=dense_ffr(b, k, intervals))
         return [self.expert.decode(state[f"expert.{i}"]).unflatten(0, (b, k)) for i in self.schedule.mls_ends]
 
     def forward(self, obs: Observation) -> list[torch.Tensor]:
         return self.forward_train(obs)
 
-    def loss(self, obs: Observation, target_chunks: torch.Tensor,
-             intervals: list[int] | None = None) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+    def loss(self, obs: Observation, target_chunks: torch.Tensor, intervals: list[int] | None = None,
+             sparse: bool = True) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         """L1 on normalised actions (B, K', T, D); MLS: mean over expert groups, else the last group."""
-        chunks = self.forward_train(obs, intervals)
+        chunks = self.forward_train(obs, intervals, sparse)
         levels = {f"level_{i}": F.l1_loss(c, target_chunks) for i, c in enumerate(chunks)}
         losses = list(levels.values())
         total = torch.stack(losses).mean() if self.mls else losses[-1]
@@ -161,6 +164,36 @@ class UniFSPolicy(nn.Module):
     @property
     def device(self) -> torch.device:
         return self.expert.chunk.device
+
+
+def dense_ffr(b: int, k: int, intervals: list[int]) -> Callable[[Unit, str, torch.Tensor], torch.Tensor]:
+    """`run`'s `after` for dense FFR: replace each unit output along K' with its group's interval."""
+    # block size over which each state tensor is known to be constant along K'
+    constant = {"images": 1, "proprio": 1, "text_ids": 1}
+
+    def replace(unit: Unit, key: str, h: torch.Tensor) -> torch.Tensor:
+        n = intervals[unit.group]
+        # a unit whose inputs are all constant over its blocks is itself: FFR would change nothing
+        skip = all(constant[k] % n == 0 for k in unit.reads)
+        constant[key] = n
+        return h if skip else ffr(h.unflatten(0, (b, k)), n, dim=1).flatten(0, 1)
+
+    return replace
+
+
+def run_at_block_starts(unit: Unit, state: State, b: int, k: int, n: int) -> torch.Tensor | State:
+    """`unit` over positions 0, n, 2n, ... of each of the b sequences of length k, each result
+    copied over its block: what dense FFR computes for this unit."""
+    if n == 1:
+        return unit.fn(state)
+    starts = {key: state[key].unflatten(0, (b, k))[:, ::n].flatten(0, 1) for key in unit.reads}
+    out = unit.fn(starts)
+    index = ffr_index(k, n, next(iter(starts.values())).device) // n
+
+    def spread(h: torch.Tensor) -> torch.Tensor:
+        return h.unflatten(0, (b, -1)).index_select(1, index).flatten(0, 1)
+
+    return {key: spread(h) for key, h in out.items()} if isinstance(out, dict) else spread(out)
 
 
 def pool_grid(tokens: torch.Tensor, cams: int, factor: int) -> torch.Tensor:

@@ -34,8 +34,36 @@ def build_hf_tower(name: str, cfg: TowerConfig, image_size: int, attention: str)
         patch_size=cfg.patch_size, image_size=image_size, attn_implementation=attention,
     )
     if name == "dinov2":  # DINOv2 states its MLP width as an integer ratio (checked by the schema)
-        return Dinov2Model(Dinov2Config(mlp_ratio=cfg.intermediate_size // cfg.hidden_size, **shape))
-    return SiglipVisionModel(SiglipVisionConfig(intermediate_size=cfg.intermediate_size, vision_use_head=False, **shape))
+        model = Dinov2Model(Dinov2Config(mlp_ratio=cfg.intermediate_size // cfg.hidden_size, **shape))
+    else:
+        model = SiglipVisionModel(SiglipVisionConfig(intermediate_size=cfg.intermediate_size, vision_use_head=False, **shape))
+    if cfg.pos_init == "sincos":
+        set_sincos_positions(name, model, image_size // cfg.patch_size)
+    return model
+
+
+def sincos_2d(grid: int, width: int) -> torch.Tensor:
+    """(grid * grid, width) MAE-style table: sin and cos of the row, then of the column, at width / 4
+    geometric frequencies each. Random position embeddings start about 10x smaller than the patch
+    features, so a tower trained from scratch first learns what is in the image, only slowly where."""
+    if width % 4:
+        raise SpecError(f"pos_init=sincos needs a tower width divisible by 4, got {width}")
+    quarter = width // 4
+    omega = 1.0 / 10000 ** (torch.arange(quarter, dtype=torch.float64) / quarter)
+    rows, cols = torch.meshgrid(torch.arange(grid), torch.arange(grid), indexing="ij")
+    angles = [c.flatten()[:, None].double() * omega for c in (rows, cols)]
+    return torch.cat([f(a) for a in angles for f in (torch.sin, torch.cos)], dim=1).float()
+
+
+@torch.no_grad()
+def set_sincos_positions(name: str, model: nn.Module, grid: int) -> None:
+    table = sincos_2d(grid, model.config.hidden_size)
+    if name == "dinov2":  # (1, 1 + patches, width): the CLS slot gets zeros
+        pos = model.embeddings.position_embeddings
+        pos.zero_()
+        pos[0, 1:] = table
+    else:
+        model.embeddings.position_embedding.weight.copy_(table)
 
 
 def check_pretrained(name: str, cfg: TowerConfig, hf) -> None:

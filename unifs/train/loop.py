@@ -30,19 +30,19 @@ class NonFiniteLoss(RunFailed):
 class LossOf(nn.Module):
     """Makes `policy.loss` the forward of a module, so DDP can wrap it."""
 
-    def __init__(self, policy: nn.Module):
+    def __init__(self, policy: nn.Module, sparse_ffr: bool):
         super().__init__()
-        self.policy = policy
+        self.policy, self.sparse_ffr = policy, sparse_ffr
 
     def forward(self, obs, targets):
-        return self.policy.loss(obs, targets)
+        return self.policy.loss(obs, targets, sparse=self.sparse_ffr)
 
 
 def build_optimizer(policy: nn.Module, spec: Spec) -> tuple[torch.optim.Optimizer, torch.optim.lr_scheduler.LambdaLR]:
     decay = [p for p in policy.parameters() if p.requires_grad and p.ndim >= 2]
     no_decay = [p for p in policy.parameters() if p.requires_grad and p.ndim < 2]
     groups = [{"params": decay, "weight_decay": spec.train.weight_decay}, {"params": no_decay, "weight_decay": 0.0}]
-    opt = torch.optim.AdamW(groups, lr=spec.train.lr)
+    opt = torch.optim.AdamW(groups, lr=spec.train.lr, foreach=True)  # one kernel per op over all tensors: faster on CPU too
     sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda step: lr_factor(step, spec.train))
     return opt, sched
 
@@ -66,7 +66,7 @@ def train_unlocked(spec: Spec, run_dir: Path, world: World) -> int:
     opt, sched = build_optimizer(policy, spec)
     ema = WeightAverage(policy, spec.train.ema_decay) if spec.train.ema_decay > 0 else None
     step, seconds_before = resume(run_dir / CHECKPOINT, policy, opt, sched, data, world, ema)
-    module: nn.Module = LossOf(policy)
+    module: nn.Module = LossOf(policy, spec.train.ffr == "sparse")
     if world.size > 1:
         module = nn.parallel.DistributedDataParallel(module, device_ids=[world.device.index] if world.device.type == "cuda" else None)
     log = TrainLog(run_dir / TRAIN_LOG, step) if world.is_main else None
