@@ -257,6 +257,10 @@ def test_bad_model_configs_are_refused():
     spec.model.dinov2.pos_init = "fourier"
     with pytest.raises(SpecError, match="model.dinov2.pos_init='fourier': expected random or sincos"):
         spec.validate()
+    spec = micro_spec()
+    spec.model.siglip.pos_init, spec.model.siglip.hidden_size, spec.model.siglip.num_heads = "sincos", 30, 2
+    with pytest.raises(SpecError, match="model.siglip.pos_init=sincos needs hidden_size divisible by 4"):
+        spec.validate()
 
 
 def test_sincos_position_init_gives_every_patch_its_own_row_and_column_code():

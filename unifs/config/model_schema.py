@@ -100,6 +100,9 @@ class ModelConfig:
         for n, t in towers.items():
             if t.pos_init not in ("random", "sincos"):
                 raise SpecError(f"{path}.{n}.pos_init={t.pos_init!r}: expected random or sincos", f"{path}.{n}.pos_init")
+            if t.pos_init == "sincos" and t.hidden_size % 4:
+                raise SpecError(f"{path}.{n}.pos_init=sincos needs hidden_size divisible by 4 (sin and cos of row "
+                                f"and column), got {t.hidden_size}", f"{path}.{n}.pos_init")
             if self.image_size % t.patch_size:
                 raise SpecError(f"{path}.image_size={self.image_size} is not a multiple of {path}.{n}.patch_size={t.patch_size}")
         vision_depth = min(depths)

@@ -46,8 +46,8 @@ def sincos_2d(grid: int, width: int) -> torch.Tensor:
     """(grid * grid, width) MAE-style table: sin and cos of the row, then of the column, at width / 4
     geometric frequencies each. Random position embeddings start about 10x smaller than the patch
     features, so a tower trained from scratch first learns what is in the image, only slowly where."""
-    if width % 4:
-        raise SpecError(f"pos_init=sincos needs a tower width divisible by 4, got {width}")
+    if width % 4:  # the schema refuses such a spec (ModelConfig.validate)
+        raise ValueError(f"a sine-cosine position table needs a width divisible by 4, got {width}")
     quarter = width // 4
     omega = 1.0 / 10000 ** (torch.arange(quarter, dtype=torch.float64) / quarter)
     rows, cols = torch.meshgrid(torch.arange(grid), torch.arange(grid), indexing="ij")
