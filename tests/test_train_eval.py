@@ -230,9 +230,12 @@ def test_action_fit_measures_correlation_and_shrinkage(demos, tmp_path):
     rows = action_fit.fit(np.stack([0.5 * true[:, 0] + 0.1, np.full(20, 0.3)], axis=1), true)
     assert rows[0]["corr"] == pytest.approx(1.0) and rows[0]["slope"] == pytest.approx(0.5)
     assert rows[1]["corr"] is None and rows[1]["slope"] is None and rows[1]["mae"] == pytest.approx(0.3)
-    run_dir = train_run(spec_for(demos, tmp_path / "fit", "train.steps=2"))
+    run_dir = train_run(spec_for(demos, tmp_path / "fit", "train.steps=2", "train.snapshot_every=2"))
     assert action_fit.main([str(run_dir), str(demos), "--demos", "0:2", "--until", "6", "--horizon", "2"]) == 0
     report = json.loads((run_dir / "action_fit.json").read_text())
     assert report["demos"] == [0, 2] and report["steps"] == [0, 3] and [r["dim"] for r in report["dims"]][:3] == ["dx", "dy", "dz"]
+    assert action_fit.main([str(run_dir), str(demos), "--demos", "0:2", "--weights", "snapshots/step_000002.pt"]) == 0
+    snapshot = json.loads((run_dir / "action_fit-step_000002.json").read_text())
+    assert snapshot["weights"] == "snapshots/step_000002.pt" and snapshot["dims"] != report["dims"]  # EMA weights differ
     with pytest.raises(SpecError, match="--demos 0:5: the file has demos 0 to 1"):
         action_fit.main([str(run_dir), str(demos), "--demos", "0:5"])

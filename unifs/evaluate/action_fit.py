@@ -1,6 +1,7 @@
 """How well a trained policy reproduces the actions of demos, per action dimension, offline.
 
     python -m unifs.evaluate.action_fit RUN_DIR DEMO_FILE [--demos 100:200] [--until 12] [--every 3] [--horizon 4]
+                                        [--weights snapshots/step_004000.pt]
 
 For each demo in the range, the policy predicts a chunk at steps 0, every, 2 * every, ... < until,
 with every cache fresh (all intervals 1), from the demo's own observations. The first `horizon`
@@ -8,7 +9,9 @@ actions of each chunk are compared with the demo's next actions, in the env's un
 the correlation and the slope of predicted on demo (least squares). A clear correlation with a slope
 far below 1 means the policy reads the right cue but shrinks its answer (the Lift y offset in
 docs/benchmarks.md). Use demos the run was not trained on, e.g. the second half of a larger file
-collected with the same settings. Writes RUN_DIR/action_fit.json.
+collected with the same settings. Writes RUN_DIR/action_fit.json, or with --weights (a file under
+RUN_DIR, as eval.weights) RUN_DIR/action_fit-<weights stem>.json: a snapshot per file gives the fit
+against training steps.
 """
 from __future__ import annotations
 
@@ -77,11 +80,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--until", type=int, default=12, help="predict at demo steps below this")
     parser.add_argument("--every", type=int, default=3, help="steps between predictions")
     parser.add_argument("--horizon", type=int, default=4, help="actions compared per chunk")
+    parser.add_argument("--weights", default="", help="weights file under RUN_DIR (default: the run's eval.weights)")
     args = parser.parse_args(argv)
     from unifs.data.dataset import DemoDataset
     from unifs.evaluate.runner import load_trained
 
     spec = load_spec(args.run_dir / "config.yaml")
+    if args.weights:
+        spec.eval.weights = args.weights
     if not 1 <= args.horizon <= spec.model.chunk_size:
         raise SpecError(f"--horizon {args.horizon}: must be 1 to model.chunk_size={spec.model.chunk_size}")
     dataset = DemoDataset(args.demo_file, spec.task.cameras)
@@ -89,7 +95,7 @@ def main(argv: list[str] | None = None) -> int:
     policy, normalizer = load_trained(spec, args.run_dir, torch.device("cpu"))
     steps = np.arange(0, args.until, args.every)
     rows = fit(*predicted_and_demo(policy, normalizer, dataset, demos, steps, args.horizon))
-    out = args.run_dir / "action_fit.json"
+    out = args.run_dir / (f"action_fit-{Path(args.weights).stem}.json" if args.weights else "action_fit.json")
     atomic_write_json(out, {"demo_file": str(args.demo_file), "demos": [demos.start, demos.stop], "steps": steps.tolist(),
                             "horizon": args.horizon, "weights": spec.eval.weights or "checkpoint.pt", "dims": rows})
     show = lambda v: "     -" if v is None else f"{v:6.3f}"  # noqa: E731
