@@ -92,6 +92,10 @@ def test_progress_eta_times_each_kind_by_its_own_jobs(capsys):
     out = capsys.readouterr().out
     assert "FAILED (exit 1)" in out and "ETA for the rest 1.5 min" in out and progress.failed == [jobs[2]]
 
+    two_at_once = Progress(jobs, parallel=2)
+    two_at_once(jobs[1], 0, 120.0)  # 2 evaluations and 1 training left, two at a time: one wave each
+    assert "ETA for the rest 2.0 min + 1 train not yet timed" in capsys.readouterr().out
+
 
 def test_analysis_follows_what_the_rows_vary(monkeypatch, tmp_path):
     """An ablation table only where rows differ in components; the frequency-ratio curve where ratios do."""

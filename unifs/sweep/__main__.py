@@ -7,6 +7,7 @@ sweeps; a rerun redoes nothing finished. Exits 1 when any job failed (the others
 from __future__ import annotations
 
 import argparse
+import math
 import subprocess
 import sys
 import time
@@ -22,10 +23,12 @@ from unifs.sweep.plan import Job, describe, jobs_of, plan_rows
 
 
 class Progress:
-    """Prints one line per finished job with overall progress and an ETA: the jobs left of each kind
-    (train, eval) times the mean time of that kind's finished jobs (kinds take very different times)."""
+    """Prints one line per finished job with overall progress and an ETA: for each kind (train, eval),
+    the waves of `parallel` jobs left times the mean time of that kind's finished jobs (kinds take very
+    different times). parallel=0: every job at once (a cluster)."""
 
-    def __init__(self, jobs: Sequence[Job]):
+    def __init__(self, jobs: Sequence[Job], parallel: int = 1):
+        self.parallel = parallel
         self.left = Counter(j.kind for j in jobs)
         self.total, self.finished, self.failed = len(jobs), 0, []
         self.seconds: dict[str, list[float]] = {}
@@ -40,7 +43,8 @@ class Progress:
         print(f"[{self.finished}/{self.total}] {job.kind} {job.name}: {status} in {seconds:.0f} s; {self.eta()}", flush=True)
 
     def eta(self) -> str:
-        timed = sum(n * sum(self.seconds[k]) / len(self.seconds[k]) for k, n in self.left.items() if n and k in self.seconds)
+        waves = lambda n: math.ceil(n / self.parallel) if self.parallel else 1  # noqa: E731
+        timed = sum(waves(n) * sum(self.seconds[k]) / len(self.seconds[k]) for k, n in self.left.items() if n and k in self.seconds)
         untimed = [f"{n} {k}" for k, n in self.left.items() if n and k not in self.seconds]
         return f"ETA for the rest {timed / 60:.1f} min" + (f" + {', '.join(untimed)} not yet timed" if untimed else "")
 
@@ -80,7 +84,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     out_dir.mkdir(parents=True, exist_ok=True)
     launcher = launcher_of(sweep.launcher, args.launcher, args.jobs, out_dir)
     todo_train = [j for j in trains if not j.done]
-    progress = Progress(todo_train + [j for j in evals if not j.done])
+    progress = Progress(todo_train + [j for j in evals if not j.done], launcher.parallel)
     launcher.run(todo_train, progress)
     failed_hashes = {j.run_dir.name for j in progress.failed}
     todo_eval = [j for j in evals if not j.done and j.needs not in failed_hashes]

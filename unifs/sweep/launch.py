@@ -62,6 +62,7 @@ def run_logged(command: list[str], log_path: Path, threads: int, cwd: str | None
 class LocalLauncher:
     def __init__(self, jobs: int):
         self.jobs = max(1, jobs)
+        self.parallel = self.jobs  # jobs at once, for the ETA
         self.threads = max(1, (os.cpu_count() or 1) // self.jobs)
 
     def run(self, jobs: list[Job], report: Report) -> None:
@@ -126,6 +127,8 @@ def make_executor(folder: Path, cluster: str = "slurm"):
 
 class SlurmLauncher:
     """Submits each job as a Slurm job with submitit; waits for all of them, reporting as they finish."""
+
+    parallel = 0  # every job is submitted at once (the ETA assumes the cluster runs them together)
 
     def __init__(self, settings: dict[str, Any], log_dir: Path):
         self.submitit = import_submitit()
