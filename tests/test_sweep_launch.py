@@ -181,3 +181,35 @@ def test_sweep_through_submitit_trains_evaluates_and_reports_a_failed_row(demos,
         rows = list(csv.DictReader(f))
     assert [(r["row"], r["episodes"]) for r in rows] == [("fine", "1")]
     assert list((tmp_path / "out" / "mini" / "slurm").glob("*_result.pkl"))  # it did go through submitit
+
+
+def test_a_stopped_local_sweep_stops_its_jobs_and_starts_no_other(tmp_path):
+    """SIGTERM to the sweep (a batch job's kill, a time limit) reaches the running job, which can save
+    a checkpoint; the job not yet started never starts."""
+    import signal
+    import threading
+
+    from unifs.sweep.launch import LocalLauncher
+
+    started, stopped = tmp_path / "started", tmp_path / "stopped"
+    worker = python("import pathlib, signal, sys, time\n"
+                    f"signal.signal(signal.SIGTERM, lambda *a: (pathlib.Path({str(stopped)!r}).touch(), sys.exit(3)))\n"
+                    f"pathlib.Path({str(started)!r}).touch()\n"
+                    "time.sleep(60)\n")
+    jobs = [job(tmp_path, "long", worker), job(tmp_path, "next", python("pass"))]
+
+    def stop_when_started():
+        for _ in range(300):
+            if started.exists():
+                break
+            time.sleep(0.05)
+        os.kill(os.getpid(), signal.SIGTERM)
+
+    reported, before = [], signal.getsignal(signal.SIGTERM)
+    threading.Thread(target=stop_when_started, daemon=True).start()
+    t0 = time.time()
+    with pytest.raises(KeyboardInterrupt):
+        LocalLauncher(1).run(jobs, lambda j, rc, s: reported.append((j.name, rc)))
+    assert stopped.exists() and reported == [("long", 3)] and time.time() - t0 < 30
+    assert not jobs[1].log.exists()
+    assert signal.getsignal(signal.SIGTERM) is before  # the handler is only the sweep's while it runs

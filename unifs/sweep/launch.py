@@ -14,6 +14,7 @@ import os
 import shutil
 import subprocess
 import sys
+import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -21,6 +22,7 @@ from typing import Any, Callable
 
 from unifs.config import SpecError
 from unifs.sweep.plan import Job
+from unifs.train.stopping import sigterm_interrupts
 
 Report = Callable[[Job, int, float], None]
 LAUNCHER_KEYS = {"kind", "jobs", "slurm"}
@@ -49,30 +51,61 @@ def torchrun(job: Job) -> list[str]:
             "-m", module, *args]
 
 
-def run_logged(command: list[str], log_path: Path, threads: int, cwd: str | None = None) -> int:
+def run_logged(command: list[str], log_path: Path, threads: int, cwd: str | None = None,
+               started: Callable[[subprocess.Popen], None] = lambda proc: None) -> int:
     log_path.parent.mkdir(parents=True, exist_ok=True)
     env = dict(os.environ)
     env.setdefault("OMP_NUM_THREADS", str(threads))  # N parallel jobs share the cores
     with open(log_path, "a") as log:
         log.write(f"\n$ {' '.join(command)}\n")
         log.flush()
-        return subprocess.run(command, stdout=log, stderr=subprocess.STDOUT, env=env, cwd=cwd).returncode
+        with subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, env=env, cwd=cwd) as proc:
+            started(proc)
+            return proc.wait()
 
 
 class LocalLauncher:
+    """N jobs at once. Interrupted (Ctrl-C, or SIGTERM to the sweep), it sends SIGTERM to the running
+    jobs, so that a training saves its checkpoint, waits for them and starts no other job."""
+
     def __init__(self, jobs: int):
         self.jobs = max(1, jobs)
         self.parallel = self.jobs  # jobs at once, for the ETA
         self.threads = max(1, (os.cpu_count() or 1) // self.jobs)
+        self.running: set[subprocess.Popen] = set()
+        self.lock = threading.Lock()
+        self.stopping = False
 
     def run(self, jobs: list[Job], report: Report) -> None:
         def one(job: Job) -> None:
+            if self.stopping:
+                return
             t0 = time.time()
-            rc = run_logged(torchrun(job), job.log, self.threads)
+            rc = run_logged(torchrun(job), job.log, self.threads, started=self.track)
             report(job, rc, time.time() - t0)
 
-        with ThreadPoolExecutor(self.jobs) as pool:
-            list(pool.map(one, jobs))
+        pool = ThreadPoolExecutor(self.jobs)
+        try:
+            with sigterm_interrupts():
+                list(pool.map(one, jobs))
+        except KeyboardInterrupt:
+            self.stop_running()
+            raise
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
+
+    def track(self, proc: subprocess.Popen) -> None:
+        with self.lock:
+            self.running.add(proc)
+            if self.stopping:  # started while the sweep was being stopped
+                proc.terminate()
+
+    def stop_running(self) -> None:
+        with self.lock:
+            self.stopping = True
+            for proc in self.running:
+                if proc.poll() is None:
+                    proc.terminate()
 
 
 def run_in_subprocess(command: list[str], log_path: str, cwd: str) -> int:
