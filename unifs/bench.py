@@ -67,8 +67,8 @@ def time_cycles(full: InferenceEngine, cached: InferenceEngine, episode: Observa
     return full.history, cached.history
 
 
-def train_step_ms(policy, batch: Observation, target: torch.Tensor, intervals: list[int],
-                  sparse: bool = False) -> tuple[float, float]:
+def train_step_ms(policy, batch: Observation, target: torch.Tensor, intervals: list[int], *,
+                  sparse: bool) -> tuple[float, float]:
     """(wall ms, process CPU ms) of one forward + loss + backward."""
     start, cpu_start = time.perf_counter(), time.process_time()
     policy.zero_grad(set_to_none=True)
@@ -88,12 +88,12 @@ def ffr_overhead(policy, spec, device, repeats: int) -> dict:
     ones = [1] * policy.schedule.num_groups
     policy.train()
     for intervals in (ones, policy.intervals):  # warm-up
-        train_step_ms(policy, batch, target, intervals)
+        train_step_ms(policy, batch, target, intervals, sparse=False)
     train_step_ms(policy, batch, target, policy.intervals, sparse=True)
     with_ffr, without, sparse = [], [], []
     for _ in range(repeats):
-        with_ffr.append(train_step_ms(policy, batch, target, policy.intervals))
-        without.append(train_step_ms(policy, batch, target, ones))
+        with_ffr.append(train_step_ms(policy, batch, target, policy.intervals, sparse=False))
+        without.append(train_step_ms(policy, batch, target, ones, sparse=False))
         sparse.append(train_step_ms(policy, batch, target, policy.intervals, sparse=True))
     policy.eval()
     policy.zero_grad(set_to_none=True)
