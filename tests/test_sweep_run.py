@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import csv
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -57,12 +58,19 @@ def test_killed_sweep_restarts_without_redoing_finished_runs(demos, tmp_path):
     proc = subprocess.Popen(sweep_cmd(sweep, tmp_path), cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                             text=True, start_new_session=True)
     deadline = time.time() + 180
-    while not list((tmp_path / "runs").glob("*/trained.json")) and time.time() < deadline:
+    started = lambda: len(list((tmp_path / "runs").glob("*/train.out"))) == 2  # noqa: E731  (logs open before the job)
+    while not (list((tmp_path / "runs").glob("*/trained.json")) and started()) and time.time() < deadline:
         time.sleep(0.5)
     os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C reaches the runner and its running job
-    proc.wait(timeout=60)
+    stopped_output, _ = proc.communicate(timeout=60)
+    assert proc.returncode == 130
     finished = [p.parent.name for p in (tmp_path / "runs").glob("*/trained.json")]
     assert finished, "the first training did not finish in time"
+    # Ctrl-C in its handler (130), in its imports (-2), or before it started (-15): stopped, not failed
+    assert re.search(r"train UniFS \(\w+\): stopped \(exit (130|-2|-15)\), resumable", stopped_output), stopped_output
+    assert "FAILED" not in stopped_output
+    # a stopped sweep still writes its results: here no row is evaluated yet
+    assert (tmp_path / "out" / "mini" / "results.md").read_text().startswith("0 of 2 rows evaluated.")
     before = commands_run(tmp_path / "runs")
     done = subprocess.run(sweep_cmd(sweep, tmp_path), cwd=ROOT, capture_output=True, text=True)
     assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]

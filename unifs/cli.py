@@ -31,6 +31,9 @@ def with_default_spec(argv: Sequence[str], default: str = "unifs") -> list[str]:
     return [default, *argv] if argv and "=" in argv[0] and not Path(argv[0]).exists() else argv
 
 
+INTERRUPTED = 130  # the exit status of a command stopped by Ctrl-C or SIGTERM (the shell's 128 + SIGINT)
+
+
 def run_main(main: Callable[[Sequence[str] | None], int | None], argv: Sequence[str] | None = None) -> None:
     """Run a command: bad input (SpecError) exits 2, a failed run 1, Ctrl-C 130; never a traceback for these."""
     try:
@@ -42,7 +45,7 @@ def run_main(main: Callable[[Sequence[str] | None], int | None], argv: Sequence[
         print(f"error: {err}", file=sys.stderr)
         sys.exit(1)
     except KeyboardInterrupt:
-        sys.exit(130)
+        sys.exit(INTERRUPTED)
     except BrokenPipeError:  # output piped into `head` and closed: not an error of ours
         sys.stderr.close()
         sys.exit(0)

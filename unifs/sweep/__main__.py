@@ -15,7 +15,7 @@ from collections import Counter
 from pathlib import Path
 from typing import Sequence
 
-from unifs.cli import run_main
+from unifs.cli import INTERRUPTED, run_main
 from unifs.sweep.aggregate import write_results
 from unifs.sweep.expand import load_sweep
 from unifs.sweep.launch import launcher_of
@@ -39,14 +39,21 @@ class Progress:
         self.seconds.setdefault(job.kind, []).append(seconds)
         if rc != 0:
             self.failed.append(job)
-        status = "ok" if rc == 0 else f"FAILED (exit {rc}), log: {job.log}"
-        print(f"[{self.finished}/{self.total}] {job.kind} {job.name}: {status} in {seconds:.0f} s; {self.eta()}", flush=True)
-
+        print(f"[{self.finished}/{self.total}] {job.kind} {job.name}: {outcome(job, rc)} in {seconds:.0f} s; {self.eta()}", flush=True)
     def eta(self) -> str:
         waves = lambda n: math.ceil(n / self.parallel) if self.parallel else 1  # noqa: E731
         timed = sum(waves(n) * sum(self.seconds[k]) / len(self.seconds[k]) for k, n in self.left.items() if n and k in self.seconds)
         untimed = [f"{n} {k}" for k, n in self.left.items() if n and k not in self.seconds]
         return f"ETA for the rest {timed / 60:.1f} min" + (f" + {', '.join(untimed)} not yet timed" if untimed else "")
+
+
+def outcome(job: Job, rc: int) -> str:
+    """ok, stopped (a signal or Ctrl-C ended it: a training kept its checkpoint, a rerun resumes), or FAILED."""
+    if rc == 0:
+        return "ok"
+    if rc == INTERRUPTED or rc < 0:  # run_main's exit for Ctrl-C/SIGTERM; Popen's -N for killed by signal N
+        return f"stopped (exit {rc}), resumable: rerun the sweep; log: {job.log}"
+    return f"FAILED (exit {rc}), log: {job.log}"
 
 
 def run_analysis(out_dir: Path, rows: list[dict]) -> None:
@@ -85,11 +92,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     launcher = launcher_of(sweep.launcher, args.launcher, args.jobs, out_dir)
     todo_train = [j for j in trains if not j.done]
     progress = Progress(todo_train + [j for j in evals if not j.done], launcher.parallel)
-    launcher.run(todo_train, progress)
-    failed_hashes = {j.run_dir.name for j in progress.failed}
-    todo_eval = [j for j in evals if not j.done and j.needs not in failed_hashes]
-    launcher.run(todo_eval, progress)
-    rows = write_results(out_dir, planned)
+    try:
+        launcher.run(todo_train, progress)
+        failed_hashes = {j.run_dir.name for j in progress.failed}
+        launcher.run([j for j in evals if not j.done and j.needs not in failed_hashes], progress)
+    finally:  # a stopped sweep still writes the rows evaluated so far
+        rows = write_results(out_dir, planned)
     run_analysis(out_dir, rows)
     skipped = sum(1 for j in evals if not j.done and j.needs in failed_hashes)
     print(f"results: {out_dir / 'results.csv'} ({len(rows)} of {len(planned)} rows); "

@@ -96,6 +96,7 @@ class LocalLauncher:
 
     def track(self, proc: subprocess.Popen) -> None:
         with self.lock:
+            self.running = {p for p in self.running if p.poll() is None}  # forget finished jobs
             self.running.add(proc)
             if self.stopping:  # started while the sweep was being stopped
                 proc.terminate()
