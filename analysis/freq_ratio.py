@@ -3,7 +3,8 @@
 The frequency-ratio study (paper, ablation on sampling frequency configurations): success rate and
 mean latency against the max/min interval ratio of the schedule, on a log2 axis (ticks 1, 2, 4, ...,
 128 and 24), one line per task; mean ± standard error over the results that share a task and ratio
-(training seeds, or several schedules of one ratio). Reads results.csv; writes freq_ratio.{png,pdf}
+(training seeds, or several schedules of one ratio). All results must share their components (FSA,
+LVI, MLS): the curve is one method at several schedules. Reads results.csv; writes freq_ratio.{png,pdf}
 and freq_ratio.csv.
 """
 from __future__ import annotations
@@ -39,6 +40,11 @@ def points(results: list[Result]) -> list[Point]:
     if bad:
         raise InputError(f"results.csv row {bad[0].row!r} ({bad[0].schedule}) has ratio {bad[0].ratio}; "
                          "a ratio is max/min interval, at least 1")
+    methods = first_seen([components(r) for r in results])
+    if len(methods) > 1:  # averaging them at one ratio would mix methods, not schedules or seeds
+        examples = ", ".join(f"{next(r.row for r in results if components(r) == m)!r} ({m})" for m in methods)
+        raise InputError(f"results.csv rows differ in components: {examples}; the frequency-ratio curve is one "
+                         "method evaluated at several schedules (the ablation's rows: analysis.ablation_table)")
     out = []
     for task in first_seen([r.task for r in results]):
         mine = [r for r in results if r.task == task]
@@ -47,6 +53,10 @@ def points(results: list[Result]) -> list[Point]:
             out.append(Point(task, ratio, group, estimate([r.success_rate for r in group]),
                              estimate([r.latency_mean_ms for r in group])))
     return out
+
+
+def components(r: Result) -> str:
+    return " ".join(f"{name}={'on' if on else 'off'}" for name, on in (("fsa", r.fsa), ("lvi", r.lvi), ("mls", r.mls)))
 
 
 def ticks(ratios: Sequence[int]) -> list[int]:

@@ -140,6 +140,14 @@ def test_freq_ratio_points_csv_and_figure(tmp_path: Path) -> None:
                                                        ["libero_goal", "128"]]
 
 
+def test_freq_ratio_refuses_rows_of_different_methods(tmp_path: Path) -> None:
+    rows = [result("baseline", "lift", 0, 0.86, 18.4, ratio=1, intervals="1-1-1-1-1"),
+            result("+FSA", "lift", 0, 0.28, 10.2), result("UniFS", "lift", 0, 0.76, 8.1)]
+    with pytest.raises(InputError, match=r"differ in components: 'baseline' \(fsa=off lvi=off mls=off\), "
+                                         r"'\+FSA' \(fsa=on lvi=off mls=off\), 'UniFS'"):
+        freq_ratio.main([str(write_results(tmp_path / "ablation", rows))])
+
+
 def test_freq_ratio_ticks() -> None:
     assert freq_ratio.ticks([1, 128]) == [1, 2, 4, 8, 16, 24, 32, 64, 128]
     assert freq_ratio.ticks([2, 3, 16]) == [2, 3, 4, 8, 16]

@@ -98,7 +98,7 @@ def test_progress_eta_times_each_kind_by_its_own_jobs(capsys):
 
 
 def test_analysis_follows_what_the_rows_vary(monkeypatch, tmp_path):
-    """An ablation table only where rows differ in components; the frequency-ratio curve where ratios do."""
+    """An ablation table only where rows differ in components; the frequency-ratio curve where only ratios do."""
     from unifs.sweep import __main__ as sweep_main
 
     ran = []
@@ -111,4 +111,4 @@ def test_analysis_follows_what_the_rows_vary(monkeypatch, tmp_path):
     assert ran == ["analysis.freq_ratio"]
     ran.clear()
     sweep_main.run_analysis(tmp_path, [row("baseline", "false", 1), row("UniFS", "true", 16)])
-    assert ran == ["analysis.ablation_table", "analysis.freq_ratio"]
+    assert ran == ["analysis.ablation_table"]  # ratios differ too, but across methods: no curve

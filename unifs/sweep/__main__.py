@@ -63,7 +63,7 @@ def run_analysis(out_dir: Path, rows: list[dict]) -> None:
     components = {(r["fsa"], r["lvi"], r["mls"]) for r in rows}
     if len(components) > 1 and len(set(cells)) == len(cells):  # rows differ in components, one result per cell
         commands.append("analysis.ablation_table")
-    if len({r["ratio"] for r in rows}) > 1:
+    if len(components) == 1 and len({r["ratio"] for r in rows}) > 1:  # one method at several schedules
         commands.append("analysis.freq_ratio")
     for module in commands:
         proc = subprocess.run([sys.executable, "-m", module, str(out_dir)], capture_output=True, text=True)
