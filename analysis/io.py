@@ -232,6 +232,7 @@ class Result:
     success_rate: float
     latency_mean_ms: float
     theoretical_speedup: float
+    eval_dir: str  # where its eval.json is (relative to where the sweep ran)
 
 
 def _bool(s: str) -> bool:
@@ -254,7 +255,8 @@ def load_results(sweep_dir: Path) -> list[Result]:
     try:
         return [Result(r["row"], r["task"], r["train_seed"], _bool(r["fsa"]), _bool(r["lvi"]), _bool(r["mls"]),
                        r["schedule"], r["intervals"], int(r["ratio"]), int(r["episodes"]), int(r["successes"]),
-                       float(r["success_rate"]), _float(r["latency_mean_ms"]), _float(r["theoretical_speedup"]))
+                       float(r["success_rate"]), _float(r["latency_mean_ms"]), _float(r["theoretical_speedup"]),
+                       r["eval_dir"])
                 for r in rows]
     except ValueError as e:
         raise InputError(f"{path}: {e}; rewrite it with {producer}") from e

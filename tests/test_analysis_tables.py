@@ -1,6 +1,7 @@
 """analysis.ablation_table and analysis.freq_ratio on synthetic results.csv files with known answers."""
 from __future__ import annotations
 
+import json
 import math
 import subprocess
 import sys
@@ -8,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from analysis import ablation_table, freq_ratio
+from analysis import ablation_table, freq_ratio, paired
 from analysis.aggregate import Estimate, seed_key
 from analysis.io import RESULTS_COLUMNS, InputError
 
@@ -151,6 +152,49 @@ def test_freq_ratio_refuses_rows_of_different_methods(tmp_path: Path) -> None:
 def test_freq_ratio_ticks() -> None:
     assert freq_ratio.ticks([1, 128]) == [1, 2, 4, 8, 16, 24, 32, 64, 128]
     assert freq_ratio.ticks([2, 3, 16]) == [2, 3, 4, 8, 16]
+
+
+def evaluated(tmp_path: Path, row: str, successes: list[bool], seeds: list[int] | None = None) -> dict:
+    """A results.csv row whose eval_dir holds an eval.json with these per-episode successes."""
+    d = tmp_path / "runs" / row / "eval" / "lift"
+    d.mkdir(parents=True)
+    seeds = seeds or list(range(100, 100 + len(successes)))
+    (d / "eval.json").write_text(json.dumps({"per_episode": [{"episode": i, "seed": s, "success": ok}
+                                                             for i, (s, ok) in enumerate(zip(seeds, successes))]}))
+    r = result(row, "lift", 0, sum(successes) / len(successes), 10.0, episodes=len(successes))
+    return {**r, "eval_dir": str(d)}
+
+
+def test_mcnemar_exact_p_values() -> None:
+    assert paired.mcnemar_p(0, 0) == 1.0
+    assert paired.mcnemar_p(5, 0) == paired.mcnemar_p(0, 5) == 2 / 2 ** 5   # all 5 discordant one way
+    assert paired.mcnemar_p(1, 30) == pytest.approx(2 * 32 / 2 ** 31)
+    assert paired.mcnemar_p(3, 3) == 1.0
+
+
+def test_paired_counts_each_row_against_the_reference(tmp_path: Path) -> None:
+    T, F = True, False
+    rows = [evaluated(tmp_path, "baseline", [T, T, T, F, T, F]), evaluated(tmp_path, "+FSA", [F, F, T, F, F, F]),
+            evaluated(tmp_path, "UniFS", [T, F, T, T, T, F])]
+    sweep = write_results(tmp_path / "ablation", rows)
+    assert paired.main([str(sweep)]) == 0
+    lines = (sweep / "analysis" / "paired.csv").read_text().splitlines()
+    assert lines == [",".join(paired.CSV_HEADER),
+                     f"lift,0,+FSA,baseline,6,1,4,0,3,{2 / 8:.6g}",
+                     "lift,0,UniFS,baseline,6,4,4,1,1,1"]
+    md = (sweep / "analysis" / "paired.md").read_text()
+    assert "| lift | 0 | +FSA | 1/6 | 4/6 | 0 | 3 | 0.25 |" in md
+    assert paired.main([str(sweep), "--reference", "UniFS", "--out", str(tmp_path / "vs_unifs")]) == 0
+    assert "lift,0,baseline,UniFS,6,4,4,1,1,1" in (tmp_path / "vs_unifs" / "paired.csv").read_text()
+
+
+def test_paired_refuses_unpaired_episodes_and_unknown_reference(tmp_path: Path) -> None:
+    rows = [evaluated(tmp_path, "baseline", [True, False]), evaluated(tmp_path, "UniFS", [True, True], seeds=[7, 8])]
+    sweep = write_results(tmp_path / "ablation", rows)
+    with pytest.raises(InputError, match="different episode seeds .* not paired"):
+        paired.main([str(sweep)])
+    with pytest.raises(InputError, match="--reference 'nope' is not a row of results.csv; rows: baseline, UniFS"):
+        paired.main([str(sweep), "--reference", "nope"])
 
 
 def test_missing_results_exit_2_naming_the_sweep(tmp_path: Path) -> None:

@@ -108,7 +108,7 @@ def test_analysis_follows_what_the_rows_vary(monkeypatch, tmp_path):
         return {"row": label, "task": "lift", "train_seed": 0, "fsa": fsa, "lvi": fsa, "mls": fsa, "ratio": ratio}
 
     sweep_main.run_analysis(tmp_path, [row(f"{r}x", "true", r) for r in (1, 2, 4)])  # freq_ratio: one training
-    assert ran == ["analysis.freq_ratio"]
+    assert ran == ["analysis.freq_ratio", "analysis.paired"]
     ran.clear()
     sweep_main.run_analysis(tmp_path, [row("baseline", "false", 1), row("UniFS", "true", 16)])
-    assert ran == ["analysis.ablation_table"]  # ratios differ too, but across methods: no curve
+    assert ran == ["analysis.ablation_table", "analysis.paired"]  # ratios differ too, but across methods: no curve

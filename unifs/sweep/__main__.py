@@ -65,6 +65,8 @@ def run_analysis(out_dir: Path, rows: list[dict]) -> None:
         commands.append("analysis.ablation_table")
     if len(components) == 1 and len({r["ratio"] for r in rows}) > 1:  # one method at several schedules
         commands.append("analysis.freq_ratio")
+    if len(rows) > len({(r["task"], r["train_seed"]) for r in rows}):  # rows to compare on the same episodes
+        commands.append("analysis.paired")
     for module in commands:
         proc = subprocess.run([sys.executable, "-m", module, str(out_dir)], capture_output=True, text=True)
         if proc.returncode != 0:
