@@ -232,7 +232,8 @@ class Result:
     success_rate: float
     latency_mean_ms: float
     theoretical_speedup: float
-    eval_dir: str  # where its eval.json is (relative to where the sweep ran)
+    eval_dir: str  # where its eval.json is
+    label: str     # the sweep row's label (unique in a sweep; `row` repeats across tasks and schedules)
 
 
 def _bool(s: str) -> bool:
@@ -246,6 +247,16 @@ def _float(s: str) -> float:
     return float(s) if s.strip() else float("nan")
 
 
+def located(eval_dir: str, sweep_dir: Path) -> str:
+    """A relative eval_dir is relative to where the sweep ran: here, or else the directory holding
+    sweeps_out/ (the runner's default --out), so results read from another directory still resolve."""
+    path = Path(eval_dir)
+    if path.is_absolute() or path.exists():
+        return eval_dir
+    beside = sweep_dir.resolve().parent.parent / path
+    return str(beside) if beside.exists() else eval_dir
+
+
 def load_results(sweep_dir: Path) -> list[Result]:
     producer = sweep_cmd(sweep_dir)
     if not sweep_dir.is_dir():
@@ -256,7 +267,7 @@ def load_results(sweep_dir: Path) -> list[Result]:
         return [Result(r["row"], r["task"], r["train_seed"], _bool(r["fsa"]), _bool(r["lvi"]), _bool(r["mls"]),
                        r["schedule"], r["intervals"], int(r["ratio"]), int(r["episodes"]), int(r["successes"]),
                        float(r["success_rate"]), _float(r["latency_mean_ms"]), _float(r["theoretical_speedup"]),
-                       r["eval_dir"])
+                       located(r["eval_dir"], sweep_dir), r["label"])
                 for r in rows]
     except ValueError as e:
         raise InputError(f"{path}: {e}; rewrite it with {producer}") from e

@@ -11,6 +11,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
@@ -55,7 +56,7 @@ def successes_by_seed(r: Result) -> dict[int, bool]:
     return {int(e["seed"]): bool(e["success"]) for e in episodes}
 
 
-def pair(r: Result, ref: Result) -> Pair:
+def pair(r: Result, ref: Result, names: dict[int, str]) -> Pair:
     mine, theirs = successes_by_seed(r), successes_by_seed(ref)
     if mine.keys() != theirs.keys():
         raise InputError(f"rows {r.row!r} and {ref.row!r} ({r.task}, seed {r.train_seed}) were evaluated on "
@@ -63,8 +64,16 @@ def pair(r: Result, ref: Result) -> Pair:
                          "evaluate both with the same eval.episodes and eval.seed")
     only_row = sum(mine[s] and not theirs[s] for s in mine)
     only_ref = sum(theirs[s] and not mine[s] for s in mine)
-    return Pair(r.task, r.train_seed, r.row, ref.row, len(mine), sum(mine.values()), sum(theirs.values()),
+    return Pair(r.task, r.train_seed, names[id(r)], names[id(ref)], len(mine), sum(mine.values()), sum(theirs.values()),
                 only_row, only_ref, mcnemar_p(only_row, only_ref))
+
+
+def display_names(results: list[Result]) -> dict[int, str]:
+    """id(result) -> its row, or its label where a row has several results of one task and seed
+    (the smoke sweep evaluates each row at 16x and 128x: UniFS/16x, UniFS/128x)."""
+    cell = lambda r: (r.row, r.task, r.train_seed)  # noqa: E731
+    repeated = Counter(cell(r) for r in results)
+    return {id(r): r.label if repeated[cell(r)] > 1 else r.row for r in results}
 
 
 def pairs(results: list[Result], reference: str | None) -> list[Pair]:
@@ -72,11 +81,12 @@ def pairs(results: list[Result], reference: str | None) -> list[Pair]:
     reference = reference or rows[0]
     if reference not in rows:
         raise InputError(f"--reference {reference!r} is not a row of results.csv; rows: {', '.join(rows)}")
+    names = display_names(results)
     out = []
     for r in results:
         ref = [x for x in results if x.row == reference and x.task == r.task and x.train_seed == r.train_seed]
         if r.row != reference and ref:
-            out.append(pair(r, ref[0]))
+            out.append(pair(r, ref[0], names))  # a reference with several schedules: its first
     if not out:
         raise InputError(f"no row shares a task and training seed with the reference row {reference!r}")
     return out

@@ -11,7 +11,7 @@ import pytest
 
 from analysis import ablation_table, freq_ratio, paired
 from analysis.aggregate import Estimate, seed_key
-from analysis.io import RESULTS_COLUMNS, InputError
+from analysis.io import RESULTS_COLUMNS, InputError, load_results
 
 ROOT = Path(__file__).resolve().parents[1]
 MARKS = {"baseline": (False, False, False), "+FSA": (True, False, False), "UniFS": (True, True, True)}
@@ -154,15 +154,16 @@ def test_freq_ratio_ticks() -> None:
     assert freq_ratio.ticks([2, 3, 16]) == [2, 3, 4, 8, 16]
 
 
-def evaluated(tmp_path: Path, row: str, successes: list[bool], seeds: list[int] | None = None) -> dict:
+def evaluated(tmp_path: Path, row: str, successes: list[bool], seeds: list[int] | None = None,
+              schedule: str = "fast_to_slow") -> dict:
     """A results.csv row whose eval_dir holds an eval.json with these per-episode successes."""
-    d = tmp_path / "runs" / row / "eval" / "lift"
+    d = tmp_path / "runs" / row / "eval" / f"lift-{schedule}"
     d.mkdir(parents=True)
     seeds = seeds or list(range(100, 100 + len(successes)))
     (d / "eval.json").write_text(json.dumps({"per_episode": [{"episode": i, "seed": s, "success": ok}
                                                              for i, (s, ok) in enumerate(zip(seeds, successes))]}))
-    r = result(row, "lift", 0, sum(successes) / len(successes), 10.0, episodes=len(successes))
-    return {**r, "eval_dir": str(d)}
+    r = result(row, "lift", 0, sum(successes) / len(successes), 10.0, episodes=len(successes), schedule=schedule)
+    return {**r, "eval_dir": str(d), "label": f"{row}/{schedule}"}
 
 
 def test_mcnemar_exact_p_values() -> None:
@@ -186,6 +187,23 @@ def test_paired_counts_each_row_against_the_reference(tmp_path: Path) -> None:
     assert "| lift | 0 | +FSA | 1/6 | 4/6 | 0 | 3 | 0.25 |" in md
     assert paired.main([str(sweep), "--reference", "UniFS", "--out", str(tmp_path / "vs_unifs")]) == 0
     assert "lift,0,baseline,UniFS,6,4,4,1,1,1" in (tmp_path / "vs_unifs" / "paired.csv").read_text()
+
+
+def test_paired_names_a_row_evaluated_at_several_schedules_by_its_label(tmp_path: Path) -> None:
+    rows = [evaluated(tmp_path, "baseline", [True, False]), evaluated(tmp_path, "UniFS", [True, True], schedule="ratio_16x"),
+            evaluated(tmp_path, "UniFS", [False, False], schedule="ratio_128x")]
+    ps = paired.pairs(load_results(write_results(tmp_path / "smoke", rows)), None)
+    assert [(p.row, p.reference, p.only_row, p.only_reference) for p in ps] == [
+        ("UniFS/ratio_16x", "baseline", 1, 0), ("UniFS/ratio_128x", "baseline", 0, 1)]
+
+
+def test_relative_eval_dirs_resolve_beside_sweeps_out(tmp_path: Path) -> None:
+    """results.csv names eval dirs relative to where the sweep ran; read from elsewhere they still resolve."""
+    project = tmp_path / "project"
+    row = evaluated(project, "baseline", [True, False])
+    row["eval_dir"] = str(Path(row["eval_dir"]).relative_to(project))
+    (found,) = load_results(write_results(project / "sweeps_out" / "ablation", [row]))
+    assert Path(found.eval_dir) == (project / row["eval_dir"]).resolve() and Path(found.eval_dir, "eval.json").is_file()
 
 
 def test_paired_refuses_unpaired_episodes_and_unknown_reference(tmp_path: Path) -> None:
