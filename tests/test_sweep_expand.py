@@ -8,7 +8,7 @@ import yaml
 
 from unifs.config import SpecError
 from unifs.sweep.expand import load_sweep
-from unifs.sweep.plan import jobs_of, plan_rows
+from unifs.sweep.plan import Job, jobs_of, plan_rows
 
 ROOT = Path(__file__).resolve().parents[1]
 BASE = str(ROOT / "experiments" / "unifs.yaml")
@@ -112,3 +112,14 @@ def test_analysis_follows_what_the_rows_vary(monkeypatch, tmp_path):
     ran.clear()
     sweep_main.run_analysis(tmp_path, [row("baseline", "false", 1), row("UniFS", "true", 16)])
     assert ran == ["analysis.ablation_table", "analysis.paired"]  # ratios differ too, but across methods: no curve
+
+
+def test_jobs_ended_by_ctrl_c_or_sigterm_are_stopped_others_failed(tmp_path):
+    from unifs.sweep.__main__ import outcome
+
+    job = Job(kind="train", name="UniFS (abc)", command=["python"], run_dir=tmp_path, log=tmp_path / "train.out", done=False)
+    assert outcome(job, 0) == "ok"
+    for rc in (130, -2, -15):
+        assert outcome(job, rc).startswith(f"stopped (exit {rc}), resumable")
+    for rc in (1, 2, -9):
+        assert outcome(job, rc) == f"FAILED (exit {rc}), log: {tmp_path / 'train.out'}"

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import signal
 import subprocess
 import sys
 import time
@@ -40,6 +41,7 @@ class Progress:
         if rc != 0:
             self.failed.append(job)
         print(f"[{self.finished}/{self.total}] {job.kind} {job.name}: {outcome(job, rc)} in {seconds:.0f} s; {self.eta()}", flush=True)
+
     def eta(self) -> str:
         waves = lambda n: math.ceil(n / self.parallel) if self.parallel else 1  # noqa: E731
         timed = sum(waves(n) * sum(self.seconds[k]) / len(self.seconds[k]) for k, n in self.left.items() if n and k in self.seconds)
@@ -47,11 +49,16 @@ class Progress:
         return f"ETA for the rest {timed / 60:.1f} min" + (f" + {', '.join(untimed)} not yet timed" if untimed else "")
 
 
+# run_main's exit for Ctrl-C/SIGTERM, and Popen's -N for a job ended by SIGINT/SIGTERM before its handler
+STOPPED = {INTERRUPTED, -signal.SIGINT, -signal.SIGTERM}
+
+
 def outcome(job: Job, rc: int) -> str:
-    """ok, stopped (a signal or Ctrl-C ended it: a training kept its checkpoint, a rerun resumes), or FAILED."""
+    """ok; stopped (Ctrl-C or SIGTERM: a training kept its checkpoint, a rerun resumes); or FAILED,
+    which includes any other signal (SIGKILL from the out-of-memory killer saves nothing)."""
     if rc == 0:
         return "ok"
-    if rc == INTERRUPTED or rc < 0:  # run_main's exit for Ctrl-C/SIGTERM; Popen's -N for killed by signal N
+    if rc in STOPPED:
         return f"stopped (exit {rc}), resumable: rerun the sweep; log: {job.log}"
     return f"FAILED (exit {rc}), log: {job.log}"
 
