@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Callable, Sequence
 
 from analysis.aggregate import Estimate, estimate, first_seen, seed_key
-from analysis.io import InputError, Result, cli, load_results, out_dir, sweep_dir_parser
+from analysis.io import InputError, Result, announce, cli, load_results, out_dir, sweep_dir_parser
 from unifs.atomic import atomic_write_text
 
 TASK_NAMES = {"libero_spatial": "Spatial", "libero_object": "Object", "libero_goal": "Goal", "libero_10": "Long",
@@ -178,7 +178,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     out = out_dir(args.out, sweep)
     atomic_write_text(out / "ablation.md", markdown(table))
     atomic_write_text(out / "ablation.tex", latex(table))
-    print(f"wrote {out / 'ablation.md'}\nwrote {out / 'ablation.tex'}")
+    announce([out / "ablation.md", out / "ablation.tex"])
     return 0
 
 

@@ -113,6 +113,12 @@ def write_csv(path: Path, header: Sequence[str], rows: Sequence[Sequence[object]
     return path
 
 
+def announce(paths: Sequence[Path]) -> None:
+    """What an analysis command wrote, one line per file."""
+    for path in paths:
+        print(f"wrote {path}")
+
+
 def out_dir(arg: str | None, first_input: Path) -> Path:
     """--out if given, else <input>/analysis/."""
     out = Path(arg) if arg else first_input / "analysis"

@@ -8,8 +8,6 @@ results.csv and each row's eval.json; writes paired.md and paired.csv.
 """
 from __future__ import annotations
 
-import csv
-import io
 import math
 from collections import Counter
 from dataclasses import dataclass
@@ -17,7 +15,8 @@ from pathlib import Path
 from typing import Sequence
 
 from analysis.aggregate import first_seen
-from analysis.io import InputError, Result, cli, evaluate_cmd, load_json, load_results, out_dir, sweep_dir_parser
+from analysis.io import (InputError, Result, announce, cli, evaluate_cmd, load_json, load_results, out_dir,
+                         sweep_dir_parser, write_csv)
 from unifs.atomic import atomic_write_text
 
 CSV_HEADER = ["task", "train_seed", "row", "reference", "episodes", "row_successes", "reference_successes",
@@ -102,13 +101,9 @@ def markdown(ps: list[Pair]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def csv_text(ps: list[Pair]) -> str:
-    buf = io.StringIO()
-    writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(CSV_HEADER)
-    writer.writerows([p.task, p.seed, p.row, p.reference, p.episodes, p.row_successes, p.reference_successes,
-                      p.only_row, p.only_reference, f"{p.p:.6g}"] for p in ps)
-    return buf.getvalue()
+def csv_rows(ps: list[Pair]) -> list[list[object]]:
+    return [[p.task, p.seed, p.row, p.reference, p.episodes, p.row_successes, p.reference_successes,
+             p.only_row, p.only_reference, f"{p.p:.6g}"] for p in ps]
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -119,8 +114,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ps = pairs(load_results(sweep), args.reference)
     out = out_dir(args.out, sweep)
     atomic_write_text(out / "paired.md", markdown(ps))
-    atomic_write_text(out / "paired.csv", csv_text(ps))
-    print(f"wrote {out / 'paired.md'}\nwrote {out / 'paired.csv'}")
+    announce([out / "paired.md", write_csv(out / "paired.csv", CSV_HEADER, csv_rows(ps))])
     return 0
 
 

@@ -11,7 +11,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (re-exported: import plt from here, after Agg is set)
 from matplotlib.colors import LinearSegmentedColormap, Normalize  # noqa: E402
 
-from analysis.io import write_csv  # noqa: E402
+from analysis.io import announce, write_csv  # noqa: E402, F401  (announce re-exported for the figure commands)
 from unifs.atomic import atomic_path  # noqa: E402
 
 DEPTH_CMAP = LinearSegmentedColormap.from_list("depth", ["#1f5fbf", "#7b4fa8", "#d62728"])
@@ -47,8 +47,3 @@ def write_figure_and_table(fig: plt.Figure, out: Path, stem: str, table: str, he
                            rows: Sequence[Sequence[object]]) -> list[Path]:
     """The outputs of an analysis command: out/stem.png, out/stem.pdf and out/<table> (CSV)."""
     return save_figure(fig, out, stem) + [write_csv(out / table, header, rows)]
-
-
-def announce(paths: Sequence[Path]) -> None:
-    for path in paths:
-        print(f"wrote {path}")
