@@ -7,10 +7,11 @@ import h5py
 import numpy as np
 import pytest
 
-import unifs.collect as collect_mod
 from unifs.cli import run_main
-from unifs.config import SpecError, load_spec
+import unifs.collect as collect_mod
+from unifs.config import load_spec
 from unifs.data import build_loader, check_matches, ensure_dataset, load_normalizer
+from unifs.errors import SpecError
 
 FAST = ["task=lift", "task.camera_size=24", "task.horizon=120", "collect.episodes=2"]
 

@@ -9,10 +9,11 @@ from pathlib import Path
 import pytest
 import yaml
 
-from unifs.config import SpecError, dump_spec, load_spec, training_diff, training_hash
+from unifs.config import dump_spec, load_spec, training_diff, training_hash
 from unifs.config.fields import field_doc
 from unifs.config.load import explain_spec, load_with_provenance
 from unifs.config.schema import Spec
+from unifs.errors import SpecError
 
 ROOT = Path(__file__).resolve().parents[1]
 UNIFS = ROOT / "experiments" / "unifs.yaml"

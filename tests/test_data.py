@@ -7,12 +7,12 @@ import h5py
 import numpy as np
 import pytest
 
-from unifs.config import SpecError
 from unifs.data import (ActionNormalizer, DemoDataset, TemporalBatchLoader, TemporalBatchSampler, load_normalizer,
                         obs_key, temporal_indices)
 from unifs.data.layout import UPRIGHT, write_episode
 from unifs.data.sampler import sample_window
 from unifs.envs.rollout import Episode
+from unifs.errors import SpecError
 
 CAMS = ["agentview", "robot0_eye_in_hand"]
 

@@ -4,12 +4,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from unifs.config import SpecError
 from unifs.config.task_schema import TaskConfig
 from unifs.envs import make_env, make_expert
-from unifs.envs.gl import choose_gl
 from unifs.envs.experts import SETTLED
+from unifs.envs.gl import choose_gl
 from unifs.envs.rollout import expert_episode
+from unifs.errors import SpecError
 
 HORIZON = {"lift": 150, "stack": 250, "swap": 400}
 _ENVS: dict = {}

@@ -7,7 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from unifs.config import SpecError, dump_spec, load_spec
+from unifs.config import dump_spec, load_spec
+from unifs.errors import SpecError
 from unifs.evaluate import by_offset
 
 ROOT = Path(__file__).resolve().parents[1]

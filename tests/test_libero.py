@@ -10,11 +10,12 @@ import numpy as np
 import pytest
 
 from test_data import write_libero
-from unifs.config import SpecError, load_spec
+from unifs.config import load_spec
 from unifs.config.task_schema import TaskConfig
 from unifs.data import DemoDataset, ensure_dataset
 from unifs.envs.libero_protocol import INIT_STATES_PER_TASK, TASKS_PER_SUITE, episode_slot, episodes_by_task
 from unifs.envs.libero_setup import libero_paths, prepare_libero
+from unifs.errors import SpecError
 from unifs.evaluate.__main__ import main as evaluate_main
 from unifs.evaluate.runner import evaluate
 from unifs.runs import claim_run_dir

@@ -5,7 +5,7 @@ import pytest
 import torch
 
 from model_helpers import micro_policy, micro_spec, single_thread, temporal_batch  # noqa: F401
-from unifs.config import SpecError
+from unifs.errors import SpecError
 from unifs.model import InferenceEngine, Observation, build_policy
 
 pytestmark = pytest.mark.usefixtures("single_thread")

@@ -5,7 +5,7 @@ import pytest
 import torch
 
 from model_helpers import micro_spec, single_thread  # noqa: F401
-from unifs.config import SpecError
+from unifs.errors import SpecError
 from unifs.model import build_policy
 from unifs.model.llm import build_qwen
 from unifs.model.vision import build_hf_tower

@@ -5,7 +5,8 @@ from pathlib import Path
 
 import pytest
 
-from unifs.config import SpecError, load_spec
+from unifs.config import load_spec
+from unifs.errors import SpecError
 from unifs.model import Schedule
 from unifs.model.schedule import due_groups
 

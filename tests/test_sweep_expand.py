@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from unifs.config import SpecError
+from unifs.errors import SpecError
 from unifs.sweep.expand import load_sweep
 from unifs.sweep.plan import Job, jobs_of, plan_rows
 

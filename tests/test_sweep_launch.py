@@ -16,7 +16,7 @@ from model_helpers import sigint_delivered  # noqa: F401  (fixture)
 import yaml
 from test_sweep_run import MICRO, demos, sweep_cmd  # noqa: F401  (demos: the micro demo file fixture)
 
-from unifs.config import SpecError
+from unifs.errors import SpecError
 from unifs.sweep.expand import load_sweep
 from unifs.sweep.launch import SlurmLauncher, launcher_of, torchrun
 from unifs.sweep.plan import Job, jobs_of, plan_rows

@@ -6,11 +6,7 @@ import sys
 from pathlib import Path
 from typing import Callable, Sequence
 
-from unifs.config import SpecError
-
-
-class RunFailed(RuntimeError):
-    """A run that could not finish (e.g. a NaN loss): message printed, exit status 1."""
+from unifs.errors import RunFailed, SpecError
 
 
 def spec_parser(prog: str, description: str, target: str = "EXPERIMENT") -> argparse.ArgumentParser:

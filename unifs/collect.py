@@ -23,13 +23,14 @@ import numpy as np
 from tqdm import tqdm
 
 from unifs.atomic import atomic_path, atomic_write_json, atomic_write_text
-from unifs.cli import RunFailed, run_main, spec_parser, with_default_spec
-from unifs.config import Spec, SpecError, load_spec
+from unifs.cli import run_main, spec_parser, with_default_spec
+from unifs.config import Spec, load_spec
 from unifs.data.layout import UPRIGHT, demo_names, write_episode
 from unifs.data.normalize import ActionNormalizer
 from unifs.data.settings import collect_settings, dataset_path, fingerprint
 from unifs.envs import TaskEnv, make_env, task_info
 from unifs.envs.rollout import expert_episode
+from unifs.errors import RunFailed, SpecError
 
 
 def max_attempts(spec: Spec) -> int:

@@ -8,7 +8,8 @@ from pathlib import Path
 from typing import Iterator
 
 from unifs.atomic import atomic_write_text
-from unifs.config import Spec, SpecError, dump_spec, load_spec, training_diff, training_hash
+from unifs.config import Spec, dump_spec, load_spec, training_diff, training_hash
+from unifs.errors import RunFailed, SpecError
 
 CONFIG = "config.yaml"
 CHECKPOINT = "checkpoint.pt"
@@ -23,8 +24,6 @@ LOCK = ".train.lock"  # held (flock) by the process training the run
 def training_lock(run_dir: Path) -> Iterator[None]:
     """Refuse a second process training the same run directory at the same time: both would
     write one checkpoint and log. The lock is released when the process ends, however it ends."""
-    from unifs.cli import RunFailed
-
     handle = open(run_dir / LOCK, "a+")
     try:
         fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)

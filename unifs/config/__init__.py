@@ -2,7 +2,8 @@
 
     spec = load_spec("experiments/unifs.yaml", ["train.steps=5", "schedule=ratio_32x"])
 """
-from .errors import SpecError
+from unifs.errors import SpecError  # re-exported: it is the spec system's error
+
 from .hashing import training_diff, training_hash
 from .load import dump_spec, explain_spec, load_spec, named_schedule, resolve_spec_path, spec_to_dict
 from .schema import Spec

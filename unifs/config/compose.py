@@ -11,7 +11,7 @@ from typing import Any
 
 import yaml
 
-from .errors import SpecError
+from unifs.errors import SpecError
 
 PACKAGE_EXPERIMENTS = Path(__file__).resolve().parents[2] / "experiments"
 Key = tuple[str, ...]

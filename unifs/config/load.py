@@ -8,8 +8,9 @@ from typing import Any, Iterable
 
 import yaml
 
+from unifs.errors import SpecError
+
 from .compose import Key, Provenance, available_groups, compose, display, group_dirs, load_yaml
-from .errors import SpecError
 from .fields import field_doc
 from .overrides import Override, split_overrides
 from .schema import Spec

@@ -3,7 +3,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .errors import SpecError
+from unifs.errors import SpecError
+
 from .fields import knob, section
 
 

@@ -11,7 +11,7 @@ from typing import Any
 
 import yaml
 
-from .errors import SpecError
+from unifs.errors import SpecError
 
 
 @dataclass(frozen=True)

@@ -7,7 +7,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .errors import SpecError
+from unifs.errors import SpecError
+
 from .fields import knob, section
 from .model_schema import ModelConfig
 from .task_schema import CollectConfig, DataConfig, TaskConfig

@@ -6,8 +6,9 @@ import difflib
 import typing
 from typing import Any
 
+from unifs.errors import SpecError
+
 from .compose import Key, Provenance
-from .errors import SpecError
 
 
 def schema_fields(cls: type) -> dict[str, tuple[dataclasses.Field, Any]]:

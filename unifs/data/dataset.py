@@ -11,7 +11,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from unifs.config import SpecError
+from unifs.errors import SpecError
 
 from .layout import PROPRIO_KEYS, UPRIGHT, check_demo, demo_names, instruction_of, obs_key, open_demo_file
 

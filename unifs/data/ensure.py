@@ -5,7 +5,7 @@ from pathlib import Path
 
 import numpy as np
 
-from unifs.config import SpecError
+from unifs.errors import SpecError
 
 from .dataset import DemoDataset
 from .layout import json_attr, open_demo_file

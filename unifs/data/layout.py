@@ -22,7 +22,7 @@ from typing import Any
 import h5py
 import numpy as np
 
-from unifs.config import SpecError
+from unifs.errors import SpecError
 
 PROPRIO_KEYS = ("ee_pos", "ee_ori", "gripper_states")
 UPRIGHT = "opencv"  # robosuite macros.IMAGE_CONVENTION whose rows run top-down

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from unifs.atomic import atomic_write_json
-from unifs.config import SpecError
+from unifs.errors import SpecError
 
 EPS = 1e-8
 

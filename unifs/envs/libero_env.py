@@ -14,8 +14,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from unifs.config import SpecError
 from unifs.config.task_schema import TaskConfig
+from unifs.errors import SpecError
 
 from .libero_protocol import NOOP_ACTION, WAIT_STEPS, turn_180
 from .libero_setup import prepare_libero

@@ -17,7 +17,7 @@ from pathlib import Path
 import yaml
 
 from unifs.atomic import atomic_write_text
-from unifs.config import SpecError
+from unifs.errors import SpecError
 
 INSTALL_HINT = "install the LIBERO extra with: make install-libero (see docs/tasks.md, LIBERO)"
 CONFIG_HOME = Path.home() / ".cache" / "unifs" / "libero"

@@ -13,8 +13,8 @@ import numpy as np
 import robosuite
 from robosuite.utils.transform_utils import quat2axisangle
 
-from unifs.config import SpecError
 from unifs.config.task_schema import TaskConfig
+from unifs.errors import SpecError
 
 from . import swap  # noqa: F401  (registers SwapCubes with robosuite)
 from .tasks import task_info

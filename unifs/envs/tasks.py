@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from unifs.config import SpecError
+from unifs.errors import SpecError
 
 
 @dataclass(frozen=True)

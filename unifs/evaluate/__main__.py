@@ -15,7 +15,8 @@ from pathlib import Path
 from typing import Sequence
 
 from unifs.cli import run_main, spec_parser
-from unifs.config import SpecError, load_spec, training_hash
+from unifs.config import load_spec, training_hash
+from unifs.errors import SpecError
 from unifs.evaluate.runner import evaluate
 from unifs.runs import CONFIG, run_dir_of
 

@@ -24,7 +24,8 @@ import torch
 
 from unifs.atomic import atomic_write_json
 from unifs.cli import run_main
-from unifs.config import SpecError, load_spec
+from unifs.config import load_spec
+from unifs.errors import SpecError
 
 DIMS = ["dx", "dy", "dz", "droll", "dpitch", "dyaw", "gripper"]
 

@@ -17,7 +17,8 @@ import numpy as np
 
 from unifs.atomic import atomic_write_json
 from unifs.cli import run_main
-from unifs.config import SpecError, load_spec
+from unifs.config import load_spec
+from unifs.errors import SpecError
 
 # robosuite attribute holding the body id of the object a task's expert grasps first
 TARGET_BODY = {"lift": "cube_body_id", "stack": "cubeA_body_id"}

@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Sequence
 
 from unifs.cli import run_main, spec_parser
-from unifs.config import SpecError
+from unifs.errors import SpecError
 from unifs.evaluate.__main__ import load_eval_spec
 from unifs.evaluate.runner import eval_label, evaluate
 from unifs.runs import SNAPSHOTS

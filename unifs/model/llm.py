@@ -10,8 +10,8 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from unifs.config import SpecError
 from unifs.config.model_schema import LLMConfig
+from unifs.errors import SpecError
 
 
 def build_qwen(cfg: LLMConfig, attention: str) -> nn.Module:

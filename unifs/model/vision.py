@@ -10,8 +10,8 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from unifs.config import SpecError
 from unifs.config.model_schema import TowerConfig
+from unifs.errors import SpecError
 
 # per-tower pixel normalisation used in pre-training (ImageNet statistics / SigLIP's [-1, 1])
 PIXEL_STATS = {

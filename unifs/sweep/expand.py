@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from unifs.config.compose import display, load_yaml
-from unifs.config.errors import SpecError
+from unifs.errors import SpecError
 
 KEYS = {"name", "base", "overrides", "grid", "zip", "launcher", "description"}
 

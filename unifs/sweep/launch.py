@@ -20,7 +20,7 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any, Callable
 
-from unifs.config import SpecError
+from unifs.errors import SpecError
 from unifs.sweep.plan import Job
 from unifs.train.stopping import sigterm_interrupts
 

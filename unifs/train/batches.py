@@ -10,8 +10,9 @@ from typing import Callable
 
 import torch
 
-from unifs.config import Spec, SpecError
+from unifs.config import Spec
 from unifs.data import build_loader, ensure_dataset
+from unifs.errors import SpecError
 from unifs.model.inputs import Observation
 from unifs.runs import NORMALIZATION
 from unifs.train.distributed import World, barrier

@@ -1,4 +1,5 @@
-"""The one exception type for bad experiment specs."""
+"""The exceptions every command maps to an exit status (unifs.cli.run_main): bad input exits 2, a
+failed run 1. Imports nothing of unifs, so that the spec system and the command line both can."""
 
 
 class SpecError(ValueError):
@@ -11,3 +12,7 @@ class SpecError(ValueError):
     def __init__(self, message: str, key: str = ""):
         super().__init__(message)
         self.key = key
+
+
+class RunFailed(RuntimeError):
+    """A run that could not finish (e.g. a NaN loss): message printed, exit status 1."""
