@@ -1,11 +1,14 @@
-"""Training pieces that need no model: learning-rate schedules, the train log on resume."""
+"""Training pieces that need no model: learning-rate schedules, the train log on resume, the device."""
 from __future__ import annotations
 
 import math
 
 import pytest
+import torch
 
 from unifs.config.schema import TrainConfig
+from unifs.device import pick_device
+from unifs.errors import SpecError
 from unifs.train.log import TrainLog
 from unifs.train.lr import lr_factor
 
@@ -36,3 +39,12 @@ def test_train_log_drops_rows_past_the_resumed_checkpoint(tmp_path):
     assert lines[0] == "step,loss,lr"
     assert [line.split(",")[0] for line in lines[1:]] == ["1", "2", "3", "4"]
     assert math.isclose(float(lines[-1].split(",")[1]), 9.0)
+
+
+def test_one_device_choice_for_every_command():
+    assert pick_device("cpu") == torch.device("cpu")
+    assert pick_device("auto").type == ("cuda" if torch.cuda.is_available() else "cpu")
+    if not torch.cuda.is_available():
+        with pytest.raises(SpecError, match="train.device=cuda but no CUDA device is available") as err:
+            pick_device("cuda")
+        assert err.value.key == "train.device"

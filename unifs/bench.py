@@ -24,14 +24,9 @@ import torch
 
 from unifs.cli import run_main, spec_parser
 from unifs.config import load_spec
+from unifs.device import pick_device
 from unifs.model import InferenceEngine, Observation, build_policy
 from unifs.model.flops import group_flops, step_flops, theoretical_speedup, unit_flops
-
-
-def pick_device(name: str) -> torch.device:
-    if name == "auto":
-        name = "cuda" if torch.cuda.is_available() else "cpu"
-    return torch.device(name)
 
 
 def device_label(device: torch.device) -> str:

@@ -16,6 +16,7 @@ import numpy as np
 import torch
 
 from unifs.config import Spec, training_hash
+from unifs.device import pick_device
 from unifs.evaluate.outputs import eval_report, write_drift, write_eval_json, write_latency_csv, write_trace, write_video
 from unifs.evaluate.rollout import Episode, run_episode
 from unifs.runs import NORMALIZATION, evaluation_weights
@@ -96,7 +97,7 @@ def evaluate_episodes(spec: Spec, run_dir: Path, indices: list[int], threads: in
 
     if threads:
         torch.set_num_threads(threads)
-    device = torch.device("cuda" if torch.cuda.is_available() and spec.train.device != "cpu" else "cpu")
+    device = pick_device(spec.train.device)
     policy, normalizer = load_trained(spec, run_dir, device)
     engine = InferenceEngine(policy, spec.inference_intervals())
     suite_task, init_states = episode_plan(spec, indices)
@@ -197,7 +198,7 @@ def evaluate(spec: Spec, run_dir: Path) -> Path:
         "exec_horizon": spec.eval.exec_horizon, "seed": spec.eval.seed, "max_steps": spec.eval.max_steps or spec.task.horizon,
         "components": {"fsa": spec.components.fsa, "lvi": spec.components.lvi, "mls": spec.components.mls},
         "theoretical_speedup": schedule_speedup(spec, intervals),
-        "versions": versions(spec), "git_commit": git_commit(), "device": "cuda" if torch.cuda.is_available() else "cpu",
+        "versions": versions(spec), "git_commit": git_commit(), "device": pick_device(spec.train.device).type,
     }
     if is_suite(spec):
         from unifs.envs.libero_protocol import protocol_summary
