@@ -21,8 +21,8 @@ from pathlib import Path
 from typing import Any, Callable
 
 from unifs.errors import SpecError
+from unifs.signals import sigterm_interrupts
 from unifs.sweep.plan import Job
-from unifs.train.stopping import sigterm_interrupts
 
 Report = Callable[[Job, int, float], None]
 LAUNCHER_KEYS = {"kind", "jobs", "slurm"}

@@ -14,11 +14,11 @@ from unifs.atomic import atomic_write_json
 from unifs.config import Spec
 from unifs.errors import RunFailed
 from unifs.runs import CHECKPOINT, TRAIN_LOG, TRAINED, snapshot_path, training_lock
+from unifs.signals import sigterm_interrupts
 from unifs.train.batches import TrainingData
 from unifs.train.checkpoint import load_checkpoint, restore_rng_states, save_checkpoint, seed_everything
 from unifs.train.distributed import World, barrier, init_world, mean_across
 from unifs.train.ema import WeightAverage
-from unifs.train.stopping import sigterm_interrupts
 from unifs.train.log import TrainLog
 from unifs.train.lr import lr_factor
 

@@ -1,4 +1,5 @@
-"""Stopping a training from outside: SIGTERM is handled like Ctrl-C (a checkpoint is saved first).
+"""Stopping a command from outside: SIGTERM is handled like Ctrl-C (a training saves a checkpoint
+first, a sweep stops its jobs).
 
 `kill PID`, a Slurm pre-emption or a time limit send SIGTERM; a job started in the background of a
 non-interactive shell has SIGINT ignored, so Ctrl-C handling alone would not cover them.
