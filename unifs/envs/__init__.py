@@ -7,7 +7,8 @@ the LIBERO suites (libero_env, with the LIBERO extra) behind the same interface.
 Never imports unifs.model. `gl` comes first: it picks MUJOCO_GL before mujoco is imported.
 """
 from .gl import BACKEND as GL_BACKEND  # noqa: I001  (must precede robosuite)
-from .task_env import TaskEnv, make_env, make_proprio
+from .task_env import TaskEnv, make_proprio
+from .factory import make_env
 from .tasks import TASKS, TaskInfo, task_info
 from .experts import make_expert
 from .rollout import Episode, expert_episode

@@ -23,7 +23,7 @@ from unifs.config import load_spec
 
 from .experts import make_expert
 from .rollout import noisy
-from .task_env import make_env
+from .factory import make_env
 
 
 def run(env, seed: int, noise: float, render_every: int) -> tuple[bool, int, int]:

@@ -8,7 +8,7 @@ Built like TaskEnv: LIBERO's OffScreenRenderEnv with use_camera_obs=False and a 
 come from sim.render only when asked (evaluation renders at prediction steps), turned 180 degrees
 (the protocol, unifs.envs.libero_protocol); `task.render_quality: fast` turns reflections and
 shadows off. Needs the LIBERO extra (make install-libero); its config file is written before
-libero is first imported (unifs.envs.libero_setup). One env per process (see make_env).
+libero is first imported (unifs.envs.libero_setup). One env per process (see unifs.envs.factory.make_env).
 """
 from __future__ import annotations
 

@@ -136,13 +136,3 @@ def low_dim_state(o: dict) -> dict[str, np.ndarray]:
 def make_proprio(ee_pos, ee_ori, gripper) -> np.ndarray:
     """The 8-dim proprio vector; unifs.data builds the same from the HDF5 keys."""
     return np.concatenate([ee_pos, ee_ori, gripper], axis=-1).astype(np.float32)
-
-
-def make_env(cfg: TaskConfig, suite_task: int = 0) -> TaskEnv:
-    """The env of `cfg`; for a LIBERO suite, its task number `suite_task` (0-9). One LIBERO env per
-    process: another one made in the same process after close() can render wrong images."""
-    if task_info(cfg.name).suite:
-        from .libero_env import LiberoEnv  # lazy: needs the LIBERO extra
-
-        return LiberoEnv(cfg, suite_task)
-    return TaskEnv(cfg)
