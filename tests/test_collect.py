@@ -7,10 +7,14 @@ import h5py
 import numpy as np
 import pytest
 
+from test_data import write_libero
 from unifs.cli import run_main
-import unifs.collect as collect_mod
+from unifs.collect import check_dataset, collector, ensure_dataset, fingerprint
+from unifs.collect.__main__ import main as collect_main
+from unifs.collect.partial import Partial
 from unifs.config import load_spec
-from unifs.data import build_loader, check_matches, ensure_dataset, load_normalizer
+from unifs.data import build_loader, load_normalizer
+from unifs.envs import make_env
 from unifs.errors import SpecError
 
 FAST = ["task=lift", "task.camera_size=24", "task.horizon=120", "collect.episodes=2"]
@@ -22,7 +26,7 @@ def spec_for(out, *extra):
 
 def test_collect_writes_layout_and_loads(tmp_path, capsys):
     out = tmp_path / "lift.hdf5"
-    assert collect_mod.main([*FAST, f"collect.out={out}"]) == 0
+    assert collect_main([*FAST, f"collect.out={out}"]) == 0
     assert out.is_file() and not (tmp_path / "lift.hdf5.partial").exists()
     with h5py.File(out) as f:
         data = f["data"]
@@ -38,44 +42,52 @@ def test_collect_writes_layout_and_loads(tmp_path, capsys):
         assert demo["obs/agentview_rgb"].dtype == np.uint8
         assert data.attrs["total"] == sum(data[d].attrs["num_samples"] for d in data)
     spec = spec_for(out, "data.samples_per_traj=4", "train.trajectories_per_batch=2")
-    check_matches(out, spec)
+    check_dataset(out, spec)
     batch = build_loader(spec, out).next_batch()
     assert batch["images"].shape == (2, 4, 2, 24, 24, 3) and batch["actions"].shape == (2, 4, 8, 7)
     assert np.abs(batch["actions"]).max() <= 1
     assert load_normalizer(out).mask.tolist() == [True] * 6 + [False]
-    collect_mod.main([*FAST, f"collect.out={out}"])  # same settings: nothing to do
+    collect_main([*FAST, f"collect.out={out}"])  # same settings: nothing to do
     assert "up to date" in capsys.readouterr().out
-    with pytest.raises(SpecError, match="other settings \\(noise\\)"):
-        collect_mod.collect(spec_for(out, "collect.noise=0.1"))
-    with pytest.raises(SpecError, match="collected with other settings \\(noise: file 0.05, spec 0.1\\)"):
-        check_matches(out, spec_for(out, "collect.noise=0.1"))
+    for check in (collector.collect, lambda spec: check_dataset(out, spec)):  # one check of the settings
+        with pytest.raises(SpecError, match="collected with other settings \\(noise: file 0.05, spec 0.1\\)"):
+            check(spec_for(out, "collect.noise=0.1"))
     with pytest.raises(SpecError, match="images are 24x24 but task.camera_size=64"):
-        check_matches(out, load_spec("unifs", ["task=lift", f"data.path={out}"]))
+        check_dataset(out, load_spec("unifs", ["task=lift", f"data.path={out}"]))
 
+
+
+def test_only_a_file_unifs_collected_counts_as_collected(tmp_path):
+    out = tmp_path / "libero.hdf5"
+    write_libero(out, [5, 6], size=24)
+    spec = spec_for(out)
+    check_dataset(out, spec)  # a LIBERO file trains as it is: no collect settings to compare
+    with pytest.raises(SpecError, match="exists but is not a unifs demo file"):
+        collector.collect(spec)  # but collection never takes it for its own
 
 def test_resume_and_workers_give_the_same_demos(tmp_path, monkeypatch):
     spec = spec_for(tmp_path / "a.hdf5")
     ran: list[int] = []
-    real = collect_mod.run_attempt
+    real = collector.run_attempt
 
     def counting(env, spec, partial, i):
         ran.append(i)
         return real(env, spec, partial, i)
 
     # an interrupted run: attempt 0 finished, then the process died
-    partial = collect_mod.Partial(tmp_path / "a.hdf5", collect_mod.fingerprint(spec))
-    env = collect_mod.make_env(spec.task)
+    partial = Partial(tmp_path / "a.hdf5", fingerprint(spec))
+    env = make_env(spec.task)
     assert real(env, spec, partial, 0)
     env.close()
-    monkeypatch.setattr(collect_mod, "run_attempt", counting)
+    monkeypatch.setattr(collector, "run_attempt", counting)
     ensure_dataset(spec)  # data.path empty: collect.out is the dataset
     assert ran == [1], "the finished attempt is reused, not rerun"
-    collect_mod.Partial(tmp_path / "b.hdf5", collect_mod.fingerprint(spec))
+    Partial(tmp_path / "b.hdf5", fingerprint(spec))
     with pytest.raises(SpecError, match="unfinished collection with other settings \\(seed\\)"):
-        collect_mod.Partial(tmp_path / "b.hdf5", {**collect_mod.fingerprint(spec), "seed": 3})
-    monkeypatch.setattr(collect_mod, "run_attempt", real)
+        Partial(tmp_path / "b.hdf5", {**fingerprint(spec), "seed": 3})
+    monkeypatch.setattr(collector, "run_attempt", real)
     two = spec_for(tmp_path / "w2.hdf5", "collect.workers=2")
-    collect_mod.collect(two)
+    collector.collect(two)
     with h5py.File(tmp_path / "a.hdf5") as a, h5py.File(tmp_path / "w2.hdf5") as b:
         for d in ("demo_0", "demo_1"):
             np.testing.assert_array_equal(a[f"data/{d}/actions"][()], b[f"data/{d}/actions"][()])
@@ -90,7 +102,7 @@ def test_resume_and_workers_give_the_same_demos(tmp_path, monkeypatch):
 ])
 def test_cli_bad_input_exits_2(tmp_path, capsys, args, message):
     with pytest.raises(SystemExit) as exc:
-        run_main(collect_mod.main, [*args, f"collect.out={tmp_path / 'x.hdf5'}"])
+        run_main(collect_main, [*args, f"collect.out={tmp_path / 'x.hdf5'}"])
     assert exc.value.code == 2
     assert message in capsys.readouterr().err
 
@@ -100,7 +112,7 @@ def test_failing_expert_stops_with_exit_1(tmp_path, capsys):
     args = ["task=lift", "task.horizon=3", "task.camera_size=16", "collect.episodes=1", "collect.max_attempts=2",
             f"collect.out={out}"]
     with pytest.raises(SystemExit) as exc:
-        run_main(collect_mod.main, args)
+        run_main(collect_main, args)
     assert exc.value.code == 1
     assert "only 0 of 1 episodes succeeded in 2 attempts" in capsys.readouterr().err
     assert not out.exists() and sorted(p.name for p in (tmp_path / "x.hdf5.partial").iterdir()) == [

@@ -276,7 +276,7 @@ def test_a_knob_at_its_neutral_value_stays_out_of_the_training_hash():
 
 
 def test_default_demo_file_is_named_by_its_collect_settings():
-    from unifs.data import dataset_path
+    from unifs.collect import dataset_path
 
     base = dataset_path(load_spec(UNIFS))
     assert base.parent == Path("data") and base.name.startswith("lift-") and base.suffix == ".hdf5"

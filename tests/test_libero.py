@@ -10,9 +10,10 @@ import numpy as np
 import pytest
 
 from test_data import write_libero
+from unifs.collect import ensure_dataset
 from unifs.config import load_spec
 from unifs.config.task_schema import TaskConfig
-from unifs.data import DemoDataset, ensure_dataset
+from unifs.data import DemoDataset
 from unifs.envs.libero_protocol import INIT_STATES_PER_TASK, TASKS_PER_SUITE, episode_slot, episodes_by_task
 from unifs.envs.libero_setup import libero_paths, prepare_libero
 from unifs.errors import SpecError

@@ -15,8 +15,8 @@ import pytest
 from model_helpers import sigint_delivered  # noqa: F401  (fixture)
 import yaml
 
+from unifs.collect import ensure_dataset
 from unifs.config import load_spec
-from unifs.data import ensure_dataset
 
 ROOT = Path(__file__).resolve().parents[1]
 MICRO = ["model=micro", "task.camera_size=16", "collect.episodes=2", "data.samples_per_traj=8",

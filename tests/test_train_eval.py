@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 import torch
 
+from unifs.collect import ensure_dataset
 from unifs.config import load_spec
-from unifs.data import ensure_dataset
 from unifs.errors import SpecError
 from unifs.evaluate.runner import evaluate
 from unifs.runs import CHECKPOINT, claim_run_dir, training_lock

@@ -10,8 +10,9 @@ from typing import Callable
 
 import torch
 
+from unifs.collect import dataset_path, ensure_dataset
 from unifs.config import Spec
-from unifs.data import build_loader, ensure_dataset
+from unifs.data import build_loader
 from unifs.errors import SpecError
 from unifs.model.inputs import Observation
 from unifs.runs import NORMALIZATION
@@ -27,7 +28,7 @@ class TrainingData:
         if world.is_main:
             ensure_dataset(spec)  # collects the demos first when the file is missing
         barrier(world)
-        self.loader = build_loader(spec)
+        self.loader = build_loader(spec, dataset_path(spec))
         if world.is_main:
             self.loader.normalizer.save(run_dir / NORMALIZATION)
         self.part = slice(world.rank * per, (world.rank + 1) * per)
