@@ -19,7 +19,7 @@ from unifs.envs.libero_setup import libero_paths, prepare_libero
 from unifs.errors import SpecError
 from unifs.evaluate.__main__ import main as evaluate_main
 from unifs.evaluate.runner import evaluate
-from unifs.runs import claim_run_dir
+from unifs.run_dirs import claim_run_dir
 from unifs.train import loop
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -18,7 +18,7 @@ from unifs.collect import ensure_dataset
 from unifs.config import load_spec
 from unifs.errors import SpecError
 from unifs.evaluate.runner import evaluate
-from unifs.runs import CHECKPOINT, claim_run_dir, training_lock
+from unifs.run_dirs import CHECKPOINT, claim_run_dir, training_lock
 from unifs.train import loop
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -119,7 +119,7 @@ def test_a_run_dir_in_training_is_refused_to_a_second_process(demos, tmp_path):
     spec = spec_for(demos, tmp_path / "busy", "train.steps=2")
     run_dir = claim_run_dir(spec)
     with training_lock(run_dir):
-        code = f"from pathlib import Path\nfrom unifs.runs import training_lock\nwith training_lock(Path({str(run_dir)!r})): pass"
+        code = f"from pathlib import Path\nfrom unifs.run_dirs import training_lock\nwith training_lock(Path({str(run_dir)!r})): pass"
         proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
         assert proc.returncode != 0 and f"is being trained by another process (pid {os.getpid()})" in proc.stderr
     loop.train(spec, run_dir)  # released: trains

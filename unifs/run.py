@@ -6,7 +6,7 @@ from typing import Sequence
 from unifs.cli import run_main, spec_parser
 from unifs.config import load_spec
 from unifs.evaluate.runner import evaluate
-from unifs.runs import claim_run_dir
+from unifs.run_dirs import claim_run_dir
 from unifs.train.loop import train
 
 

@@ -18,7 +18,7 @@ from unifs.cli import run_main, spec_parser
 from unifs.config import load_spec, training_hash
 from unifs.errors import SpecError
 from unifs.evaluate.runner import evaluate
-from unifs.runs import CONFIG, run_dir_of
+from unifs.run_dirs import CONFIG, run_dir_of
 
 
 def main(argv: Sequence[str] | None = None) -> int:

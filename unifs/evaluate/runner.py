@@ -19,7 +19,7 @@ from unifs.config import Spec, training_hash
 from unifs.device import pick_device
 from unifs.evaluate.outputs import eval_report, write_drift, write_eval_json, write_latency_csv, write_trace, write_video
 from unifs.evaluate.rollout import Episode, run_episode
-from unifs.runs import NORMALIZATION, evaluation_weights
+from unifs.run_dirs import NORMALIZATION, evaluation_weights
 
 REPO = Path(__file__).resolve().parents[2]
 

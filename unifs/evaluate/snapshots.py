@@ -13,7 +13,7 @@ from unifs.cli import run_main, spec_parser
 from unifs.errors import SpecError
 from unifs.evaluate.__main__ import load_eval_spec
 from unifs.evaluate.runner import eval_label, evaluate
-from unifs.runs import SNAPSHOTS
+from unifs.run_dirs import SNAPSHOTS
 
 
 def main(argv: Sequence[str] | None = None) -> int:

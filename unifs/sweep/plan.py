@@ -8,7 +8,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from unifs.config import Spec, load_spec, training_hash
-from unifs.runs import is_trained
+from unifs.run_dirs import is_trained
 from unifs.sweep.expand import Row, Sweep
 
 NOT_EVAL_IDENTITY = {"workers", "videos", "label"}  # eval fields that do not change the numbers

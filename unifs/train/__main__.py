@@ -10,7 +10,7 @@ from typing import Sequence
 
 from unifs.cli import run_main, spec_parser
 from unifs.config import load_spec
-from unifs.runs import claim_run_dir
+from unifs.run_dirs import claim_run_dir
 from unifs.train.distributed import from_main, init_world
 from unifs.train.loop import train
 

@@ -15,7 +15,7 @@ from unifs.config import Spec
 from unifs.data import build_loader
 from unifs.errors import SpecError
 from unifs.model.inputs import Observation
-from unifs.runs import NORMALIZATION
+from unifs.run_dirs import NORMALIZATION
 from unifs.train.distributed import World, barrier
 
 

@@ -13,7 +13,7 @@ from tqdm import tqdm
 from unifs.atomic import atomic_write_json
 from unifs.config import Spec
 from unifs.errors import RunFailed
-from unifs.runs import CHECKPOINT, TRAIN_LOG, TRAINED, snapshot_path, training_lock
+from unifs.run_dirs import CHECKPOINT, TRAIN_LOG, TRAINED, snapshot_path, training_lock
 from unifs.signals import sigterm_interrupts
 from unifs.train.batches import TrainingData
 from unifs.train.checkpoint import load_checkpoint, restore_rng_states, save_checkpoint, seed_everything
