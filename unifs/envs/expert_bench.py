@@ -1,7 +1,7 @@
 """Measure the task side: expert success over seeds, and env steps per second.
 
-    python -m unifs.envs.bench task=stack --episodes 100            # expert success (no rendering)
-    python -m unifs.envs.bench task=lift --episodes 10 --render-every 8   # eval-style steps/s
+    python -m unifs.envs.expert_bench task=stack --episodes 100            # expert success (no rendering)
+    python -m unifs.envs.expert_bench task=lift --episodes 10 --render-every 8   # eval-style steps/s
 
 Episode i uses seed collect.seed + i and the spec's collect.noise, as collection does. With
 --render-every N the expert drives the env and the cameras render only at steps t % N == 0
@@ -40,7 +40,7 @@ def run(env, seed: int, noise: float, render_every: int) -> tuple[bool, int, int
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = spec_parser("python -m unifs.envs.bench", "Expert success rate and env steps/s of a spec's task. "
+    parser = spec_parser("python -m unifs.envs.expert_bench", "Expert success rate and env steps/s of a spec's task. "
                          "EXPERIMENT may be left out (first argument an override): experiments/unifs.yaml.")
     parser.add_argument("--episodes", type=int, default=20)
     parser.add_argument("--render-every", type=int, default=0, help="render cameras every N steps; 0 = never")
