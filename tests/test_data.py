@@ -11,24 +11,24 @@ from unifs.data import (ActionNormalizer, DemoDataset, TemporalBatchLoader, Temp
                         obs_key, temporal_indices)
 from unifs.data.layout import UPRIGHT, write_episode
 from unifs.data.sampler import sample_window
-from unifs.envs.rollout import Episode
+from unifs.envs.expert_rollout import ExpertEpisode
 from unifs.errors import SpecError
 
 CAMS = ["agentview", "robot0_eye_in_hand"]
 
 
-def fake_episode(T: int, seed: int = 0, size: int = 8) -> Episode:
+def fake_episode(T: int, seed: int = 0, size: int = 8) -> ExpertEpisode:
     rng = np.random.default_rng(seed)
     obs = {cam: rng.integers(0, 255, (T, size, size, 3), dtype=np.uint8) for cam in CAMS}
     obs.update(ee_pos=rng.normal(size=(T, 3)), ee_ori=rng.normal(size=(T, 3)),
                gripper_states=rng.normal(size=(T, 2)), joint_states=rng.normal(size=(T, 7)))
     actions = np.clip(rng.normal(0, 0.5, (T, 7)), -1, 1)
     actions[:, 6] = np.sign(actions[:, 6])
-    return Episode(seed=seed, success=True, steps=T, actions=actions, obs=obs, states=rng.normal(size=(T, 20)),
+    return ExpertEpisode(seed=seed, success=True, steps=T, actions=actions, obs=obs, states=rng.normal(size=(T, 20)),
                    rewards=np.zeros(T))
 
 
-def write_unifs(path, lengths) -> list[Episode]:
+def write_unifs(path, lengths) -> list[ExpertEpisode]:
     eps = [fake_episode(T, i) for i, T in enumerate(lengths)]
     with h5py.File(path, "w") as f:
         data = f.create_group("data")

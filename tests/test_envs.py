@@ -6,9 +6,9 @@ import pytest
 
 from unifs.config.task_schema import TaskConfig
 from unifs.envs import make_env, make_expert
+from unifs.envs.expert_rollout import expert_episode
 from unifs.envs.experts import SETTLED
 from unifs.envs.gl import choose_gl
-from unifs.envs.rollout import expert_episode
 from unifs.errors import SpecError
 
 HORIZON = {"lift": 150, "stack": 250, "swap": 400}

@@ -13,7 +13,7 @@ from unifs.atomic import atomic_path, atomic_write_text
 from unifs.config import Spec
 from unifs.data.layout import write_episode
 from unifs.envs import TaskEnv, make_env
-from unifs.envs.rollout import expert_episode
+from unifs.envs.expert_rollout import expert_episode
 
 from .partial import Partial
 

@@ -40,7 +40,7 @@ def demo_names(data: h5py.Group) -> list[str]:
 
 
 def write_episode(group: h5py.Group, ep: Any, cameras: list[str]) -> None:
-    """Write one `unifs.envs.rollout.Episode` into `group` (a demo group)."""
+    """Write one `unifs.envs.expert_rollout.ExpertEpisode` into `group` (a demo group)."""
     group.create_dataset("actions", data=ep.actions.astype(np.float64))
     obs = group.create_group("obs")
     for cam in cameras:

@@ -11,9 +11,9 @@ from .task_env import TaskEnv, make_proprio
 from .factory import make_env
 from .tasks import TASKS, TaskInfo, task_info
 from .experts import make_expert
-from .rollout import Episode, expert_episode
+from .expert_rollout import ExpertEpisode, expert_episode
 
 __all__ = [
-    "GL_BACKEND", "TASKS", "Episode", "TaskEnv", "TaskInfo", "expert_episode", "make_env", "make_expert", "make_proprio",
-    "task_info",
+    "ExpertEpisode", "GL_BACKEND", "TASKS", "TaskEnv", "TaskInfo", "expert_episode", "make_env", "make_expert",
+    "make_proprio", "task_info",
 ]

@@ -22,7 +22,7 @@ from unifs.cli import run_main, spec_parser, with_default_spec
 from unifs.config import load_spec
 
 from .experts import make_expert
-from .rollout import noisy
+from .expert_rollout import noisy
 from .factory import make_env
 
 

@@ -8,11 +8,11 @@ from pathlib import Path
 import numpy as np
 
 from unifs.atomic import atomic_write_bytes, atomic_write_text
+from unifs.evaluate.closed_loop import ClosedLoopEpisode
 from unifs.evaluate.latency import latency_summary, pattern_name
-from unifs.evaluate.rollout import Episode
 
 
-def write_latency_csv(path: Path, episodes: list[Episode]) -> None:
+def write_latency_csv(path: Path, episodes: list[ClosedLoopEpisode]) -> None:
     lines = ["episode,step,ms,groups_ran"]
     for ep in episodes:
         lines += [f"{ep.index},{i},{s['ms']:.4f},{pattern_name(s['groups_ran'])}" for i, s in enumerate(ep.steps)]
@@ -25,7 +25,7 @@ def npz_bytes(**arrays: np.ndarray) -> bytes:
     return buf.getvalue()
 
 
-def write_drift(path: Path, episodes: list[Episode], num_groups: int) -> None:
+def write_drift(path: Path, episodes: list[ClosedLoopEpisode], num_groups: int) -> None:
     """drift (episodes, transitions, layers) padded with NaN; groups_ran (episodes, steps, K) bool."""
     layers = next((ep.drift_layers for ep in episodes if ep.drift_layers), [])
     max_t = max((len(ep.drift) for ep in episodes), default=0)
@@ -43,7 +43,7 @@ def write_drift(path: Path, episodes: list[Episode], num_groups: int) -> None:
     ))
 
 
-def write_trace(path: Path, ep: Episode, cameras: list[str]) -> None:
+def write_trace(path: Path, ep: ClosedLoopEpisode, cameras: list[str]) -> None:
     """Frames, executed chunks and groups of one episode, for the Rerun drift viewer."""
     atomic_write_bytes(path, npz_bytes(
         frames=np.stack(ep.frames), chunks=np.stack(ep.chunks), cameras=np.asarray(cameras),
@@ -55,7 +55,7 @@ def write_trace(path: Path, ep: Episode, cameras: list[str]) -> None:
     ))
 
 
-def write_video(path: Path, ep: Episode) -> None:
+def write_video(path: Path, ep: ClosedLoopEpisode) -> None:
     """The agentview frames at prediction steps (rendered anyway), success marked in the corner."""
     import cv2
 
@@ -72,7 +72,7 @@ def write_video(path: Path, ep: Episode) -> None:
     tmp.replace(path)
 
 
-def per_task(episodes: list[Episode], default: str) -> dict[str, dict]:
+def per_task(episodes: list[ClosedLoopEpisode], default: str) -> dict[str, dict]:
     """Success per task (one entry for a robosuite task, ten for a LIBERO suite), in first-episode order."""
     groups: dict[str, list[bool]] = {}
     for ep in episodes:
@@ -80,14 +80,14 @@ def per_task(episodes: list[Episode], default: str) -> dict[str, dict]:
     return {task: {"success_rate": sum(s) / len(s), "episodes": len(s)} for task, s in groups.items()}
 
 
-def episode_row(ep: Episode) -> dict:
+def episode_row(ep: ClosedLoopEpisode) -> dict:
     row = {"episode": ep.index, "seed": ep.seed, "success": ep.success, "length": ep.length, "prediction_steps": len(ep.steps)}
     if ep.init_state is not None:
         row.update(task=ep.task, init_state=ep.init_state)
     return row
 
 
-def eval_report(episodes: list[Episode], meta: dict) -> dict:
+def eval_report(episodes: list[ClosedLoopEpisode], meta: dict) -> dict:
     steps = [s for ep in episodes for s in ep.steps]
     n = len(episodes)
     tasks = per_task(episodes, meta["task"])

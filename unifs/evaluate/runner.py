@@ -17,8 +17,8 @@ import torch
 
 from unifs.config import Spec, training_hash
 from unifs.device import pick_device
+from unifs.evaluate.closed_loop import ClosedLoopEpisode, run_episode
 from unifs.evaluate.outputs import eval_report, write_drift, write_eval_json, write_latency_csv, write_trace, write_video
-from unifs.evaluate.rollout import Episode, run_episode
 from unifs.run_dirs import NORMALIZATION, evaluation_weights
 
 REPO = Path(__file__).resolve().parents[2]
@@ -90,7 +90,7 @@ def episode_plan(spec: Spec, indices: list[int]) -> tuple[int, list[int | None]]
     return tasks.pop(), [init_state for _, init_state in slots]
 
 
-def evaluate_episodes(spec: Spec, run_dir: Path, indices: list[int], threads: int = 0) -> list[Episode]:
+def evaluate_episodes(spec: Spec, run_dir: Path, indices: list[int], threads: int = 0) -> list[ClosedLoopEpisode]:
     """Episodes `indices` in this process: one env, one engine (worker entry point)."""
     from unifs.envs import make_env
     from unifs.model import InferenceEngine
@@ -121,7 +121,7 @@ def to_observation(obs: dict, cameras: list[str], text_ids: torch.Tensor):
     return Observation(images, torch.from_numpy(obs["proprio"]), text_ids)
 
 
-def run_all(spec: Spec, run_dir: Path) -> list[Episode]:
+def run_all(spec: Spec, run_dir: Path) -> list[ClosedLoopEpisode]:
     indices = list(range(spec.eval.episodes))
     if is_suite(spec):
         return run_suite(spec, run_dir, indices)
@@ -135,7 +135,7 @@ def run_all(spec: Spec, run_dir: Path) -> list[Episode]:
     return sorted((ep for part in parts for ep in part), key=lambda ep: ep.index)
 
 
-def run_suite(spec: Spec, run_dir: Path, indices: list[int]) -> list[Episode]:
+def run_suite(spec: Spec, run_dir: Path, indices: list[int]) -> list[ClosedLoopEpisode]:
     """A LIBERO suite: the episodes of each task in a fresh spawned process (maxtasksperchild=1), up to
     eval.workers at a time; a second LIBERO env in one process can render wrong images."""
     from unifs.envs.libero_protocol import episodes_by_task

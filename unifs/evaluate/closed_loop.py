@@ -10,7 +10,7 @@ from unifs.evaluate.drift import DriftRecorder
 
 
 @dataclass
-class Episode:
+class ClosedLoopEpisode:
     index: int
     seed: int
     task: str = ""  # the env's task (a LIBERO suite's task name)
@@ -25,9 +25,9 @@ class Episode:
 
 
 def run_episode(env, engine, normalizer, make_observation, *, cameras: list[str], index: int, seed: int,
-                max_steps: int, exec_horizon: int, keep_frames: bool, init_state: int | None = None) -> Episode:
+                max_steps: int, exec_horizon: int, keep_frames: bool, init_state: int | None = None) -> ClosedLoopEpisode:
     """Run until success or `max_steps` env steps (a LIBERO env starts from `init_state`)."""
-    ep = Episode(index=index, seed=seed, task=env.task_name, init_state=init_state)
+    ep = ClosedLoopEpisode(index=index, seed=seed, task=env.task_name, init_state=init_state)
     drift = DriftRecorder()
     obs = env.reset(seed) if init_state is None else env.reset(seed, init_state=init_state)
     engine.reset()

@@ -12,7 +12,7 @@ LOW_DIM = ("ee_pos", "ee_ori", "gripper_states", "joint_states")
 
 
 @dataclass
-class Episode:
+class ExpertEpisode:
     seed: int
     success: bool
     steps: int
@@ -31,7 +31,7 @@ def noisy(action: np.ndarray, rng: np.random.Generator, noise: float) -> np.ndar
 
 
 def expert_episode(env: TaskEnv, seed: int, noise: float = 0.0, record: bool = True,
-                   steps_after_success: int = 0, grasp_steps: int = FIXED_GRASP) -> Episode:
+                   steps_after_success: int = 0, grasp_steps: int = FIXED_GRASP) -> ExpertEpisode:
     """Run the task's expert from `reset(seed)` until success (and `steps_after_success` more steps
     of it, recorded too) or the horizon.
 
@@ -62,7 +62,7 @@ def expert_episode(env: TaskEnv, seed: int, noise: float = 0.0, record: bool = T
             extra += 1
         if record:
             obs = env.observe()
-    ep = Episode(seed=seed, success=succeeded, steps=len(actions), actions=np.array(actions))
+    ep = ExpertEpisode(seed=seed, success=succeeded, steps=len(actions), actions=np.array(actions))
     if record:
         ep.obs = {k: np.stack(v) for k, v in frames.items()}
         ep.states, ep.rewards = np.stack(states), np.array(rewards)
