@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Sequence
 
-from analysis.aggregate import Estimate, estimate, first_seen, seed_key
+from analysis.seed_stats import Estimate, estimate, first_seen, seed_key
 from analysis.io import InputError, Result, announce, cli, load_results, out_dir, sweep_dir_parser
 from unifs.atomic import atomic_write_text
 

@@ -16,7 +16,7 @@ from typing import Sequence
 import numpy as np
 from matplotlib.ticker import FixedLocator, NullLocator
 
-from analysis.aggregate import Estimate, estimate, first_seen
+from analysis.seed_stats import Estimate, estimate, first_seen
 from analysis.io import InputError, Result, cli, load_results, out_dir, sweep_dir_parser
 from analysis.style import announce, plt, write_figure_and_table
 

@@ -19,6 +19,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from unifs.atomic import atomic_write_text
+from unifs.results_schema import REQUIRED_COLUMNS
 
 EVALUATE = "`python -m unifs.evaluate RUN_DIR`"
 
@@ -34,12 +35,6 @@ def sweep_cmd(sweep_dir: Path) -> str:
     """How sweeps_out/NAME/ is written."""
     name = sweep_dir.name or "NAME"
     return f"`make sweep NAME={name}` (`python -m unifs.sweep sweeps/{name}.yaml`)"
-
-RESULTS_COLUMNS = (
-    "row,label,task,train_seed,fsa,lvi,mls,schedule,intervals,ratio,exec_horizon,episodes,successes,"
-    "success_rate,latency_mean_ms,latency_min_ms,latency_max_ms,latency_p50_ms,latency_p95_ms,"
-    "theoretical_speedup,training_hash,eval_dir"
-).split(",")
 
 
 class InputError(Exception):
@@ -268,7 +263,7 @@ def load_results(sweep_dir: Path) -> list[Result]:
     if not sweep_dir.is_dir():
         raise InputError(f"{sweep_dir} does not exist; a sweep output directory is written by {producer}")
     path = sweep_dir / "results.csv"
-    rows = read_csv(path, RESULTS_COLUMNS, producer)
+    rows = read_csv(path, REQUIRED_COLUMNS, producer)
     try:
         return [Result(r["row"], r["task"], r["train_seed"], _bool(r["fsa"]), _bool(r["lvi"]), _bool(r["mls"]),
                        r["schedule"], r["intervals"], int(r["ratio"]), int(r["episodes"]), int(r["successes"]),

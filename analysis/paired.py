@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
 
-from analysis.aggregate import first_seen
+from analysis.seed_stats import first_seen
 from analysis.io import (InputError, Result, announce, cli, evaluate_cmd, load_json, load_results, out_dir,
                          sweep_dir_parser, write_csv)
 from unifs.atomic import atomic_write_text

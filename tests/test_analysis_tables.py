@@ -10,8 +10,9 @@ from pathlib import Path
 import pytest
 
 from analysis import ablation_table, freq_ratio, paired
-from analysis.aggregate import Estimate, seed_key
-from analysis.io import RESULTS_COLUMNS, InputError, load_results
+from analysis.io import InputError, load_results
+from analysis.seed_stats import Estimate, seed_key
+from unifs.results_schema import REQUIRED_COLUMNS
 
 ROOT = Path(__file__).resolve().parents[1]
 MARKS = {"baseline": (False, False, False), "+FSA": (True, False, False), "UniFS": (True, True, True)}
@@ -29,8 +30,9 @@ def result(row: str, task: str, seed: int, success_rate: float, latency: float, 
 
 
 def write_results(d: Path, rows: list[dict]) -> Path:
+    """results.csv as the first sweeps wrote it: without the timing columns, which readers do not require."""
     d.mkdir(parents=True, exist_ok=True)
-    lines = [",".join(RESULTS_COLUMNS)] + [",".join(str(r[c]) for c in RESULTS_COLUMNS) for r in rows]
+    lines = [",".join(REQUIRED_COLUMNS)] + [",".join(str(r[c]) for c in REQUIRED_COLUMNS) for r in rows]
     (d / "results.csv").write_text("\n".join(lines) + "\n")
     return d
 

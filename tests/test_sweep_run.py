@@ -15,6 +15,7 @@ import pytest
 from model_helpers import sigint_delivered  # noqa: F401  (fixture)
 import yaml
 
+from analysis.io import load_results
 from unifs.collect import ensure_dataset
 from unifs.config import load_spec
 
@@ -81,6 +82,7 @@ def test_killed_sweep_restarts_without_redoing_finished_runs(demos, tmp_path):
         rows = list(csv.DictReader(f))
     assert [r["row"] for r in rows] == ["baseline", "UniFS"]
     assert all(r["episodes"] == "1" for r in rows)
+    assert [r.row for r in load_results(tmp_path / "out" / "mini")] == ["baseline", "UniFS"]  # analysis reads it
     assert all(float(r["train_minutes"]) >= 0 and float(r["eval_minutes"]) > 0 for r in rows)  # measured, not blank
     assert "Measured compute: " in (tmp_path / "out" / "mini" / "results.md").read_text()
     after = commands_run(tmp_path / "runs")

@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Sequence
 
 from unifs.cli import INTERRUPTED, run_main
-from unifs.sweep.aggregate import write_results
+from unifs.sweep.results import write_results
 from unifs.sweep.expand import load_sweep
 from unifs.sweep.launch import launcher_of
 from unifs.sweep.plan import Job, describe, jobs_of, plan_rows

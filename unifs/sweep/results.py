@@ -7,11 +7,8 @@ import json
 from pathlib import Path
 
 from unifs.atomic import atomic_write_text
+from unifs.results_schema import RESULTS_COLUMNS
 from unifs.sweep.plan import Planned
-
-COLUMNS = ["row", "label", "task", "train_seed", "fsa", "lvi", "mls", "schedule", "intervals", "ratio",
-           "exec_horizon", "episodes", "successes", "success_rate", "latency_mean_ms", "latency_min_ms",
-           "latency_max_ms", "latency_p50_ms", "latency_p95_ms", "theoretical_speedup", "train_minutes", "eval_minutes", "training_hash", "eval_dir"]
 
 
 def result_row(p: Planned) -> dict | None:
@@ -51,7 +48,7 @@ def compute_summary(rows: list[dict]) -> str:
 def write_results(out_dir: Path, planned: list[Planned]) -> list[dict]:
     rows = [r for r in (result_row(p) for p in planned) if r]
     buf = io.StringIO()
-    writer = csv.DictWriter(buf, COLUMNS, lineterminator="\n")
+    writer = csv.DictWriter(buf, RESULTS_COLUMNS, lineterminator="\n")
     writer.writeheader()
     writer.writerows(rows)
     atomic_write_text(out_dir / "results.csv", buf.getvalue())
