@@ -10,7 +10,7 @@ from __future__ import annotations
 import sys
 from typing import Sequence
 
-from unifs.cli import run_main, spec_parser, with_default_spec
+from unifs.cli import INTERRUPTED, run_main, spec_parser, with_default_spec
 from unifs.config import load_spec
 
 from .collector import collect
@@ -32,7 +32,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"\ninterrupted: finished demos are kept in {dataset_path(spec)}.partial; "
               "run the same command again to resume", file=sys.stderr)
-        return 130
+        return INTERRUPTED
     return 0
 
 

@@ -4,7 +4,8 @@ the LIBERO suites (libero_env, with the LIBERO extra) behind the same interface.
     env = make_env(spec.task); obs = env.reset(seed=0); obs, r, done, info = env.step(a, render=False)
     env = make_env(spec.task, suite_task=3); obs = env.reset(seed=0, init_state=7)   # task.name=libero_*
 
-Never imports unifs.model. `gl` comes first: it picks MUJOCO_GL before mujoco is imported.
+Never imports unifs.model, unifs.data or unifs.collect. `gl` comes first: it picks MUJOCO_GL before
+mujoco is imported.
 """
 from .gl import BACKEND as GL_BACKEND  # noqa: I001  (must precede robosuite)
 from .task_env import TaskEnv, make_proprio
