@@ -83,6 +83,9 @@ class VisionTower(nn.Module):
         if name == "dinov2":
             self.embeddings.mask_token = None  # only for masked pre-training; would get no gradient
         self.layers = hf.encoder.layer if name == "dinov2" else hf.encoder.layers
+        # SigLIP's layers take an attention mask positionally; DINOv2's take none (transformers 5.17)
+        # or an optional one (later releases)
+        self.layer_args = () if name == "dinov2" else (None,)
         # a checkpoint trained at another resolution needs its position embeddings interpolated
         self.interpolate = hf.config.image_size != image_size
         mean, std = (torch.tensor(v) for v in PIXEL_STATS[name])
@@ -109,7 +112,7 @@ class VisionTower(nn.Module):
 
     def layer(self, i: int, h: torch.Tensor) -> torch.Tensor:
         n, cams = h.shape[:2]
-        return self.layers[i](h.flatten(0, 1), None).unflatten(0, (n, cams))
+        return self.layers[i](h.flatten(0, 1), *self.layer_args).unflatten(0, (n, cams))
 
     def patches(self, h: torch.Tensor) -> torch.Tensor:
         """(N, n_cams, tokens, width) -> patch tokens of both cameras (N, n_cams * patches, width)."""
