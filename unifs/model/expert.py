@@ -69,8 +69,8 @@ class ActionExpert(nn.Module):
         return self.chunk.expand(n, -1, -1)
 
     def proprio_token(self, proprio: torch.Tensor) -> torch.Tensor:
-        """(N, proprio_dim) -> (N, 1, W)."""
-        return self.proprio(proprio)[:, None]
+        """(N, proprio_dim) -> (N, 1, W), in the weights' dtype (a bf16 policy reads float proprio)."""
+        return self.proprio(proprio.to(self.proprio.weight.dtype))[:, None]
 
     def decode(self, x: torch.Tensor) -> torch.Tensor:
         """(N, T, W) -> normalised actions (N, T, D)."""
