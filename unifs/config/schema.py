@@ -63,6 +63,9 @@ class TrainConfig:
     )
 
 
+CAPTURES = ("none", "compile", "graphs")  # eval.capture; unifs/model/capture.py runs them
+
+
 @dataclass
 class EvalConfig:
     """Closed-loop evaluation (never part of the training hash)."""
@@ -80,6 +83,11 @@ class EvalConfig:
     weights: str = knob(
         "", "weights file to evaluate, relative to the run directory (e.g. snapshots/step_001000.pt); "
         "empty = checkpoint.pt", training=False,
+    )
+    capture: str = knob(
+        "none", "none: eager steps | compile: torch.compile each groups-ran pattern (CPU or GPU) | graphs: one CUDA "
+        "graph per pattern (GPU); outputs equal the eager engine's within 1e-5 in fp32 (unifs/model/capture.py)",
+        training=False,
     )
     untrained: bool = knob(
         False, "evaluate randomly initialised weights (seeded by train.seed) with an identity action normaliser "
@@ -118,6 +126,8 @@ class Spec:
         for key, valid in choices.items():
             if getattr(self.train, key) not in valid:
                 raise SpecError(f"train.{key}={getattr(self.train, key)!r}: expected one of {', '.join(valid)}", f"train.{key}")
+        if self.eval.capture not in CAPTURES:  # unifs/model/capture.py checks the same names, and the device
+            raise SpecError(f"eval.capture={self.eval.capture!r}: expected one of {', '.join(CAPTURES)}", "eval.capture")
         if self.task.render_quality not in ("fast", "full"):
             raise SpecError(f"task.render_quality={self.task.render_quality!r}: expected fast or full", "task.render_quality")
         positive = {"train.steps": self.train.steps, "train.trajectories_per_batch": self.train.trajectories_per_batch,

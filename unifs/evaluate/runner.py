@@ -98,7 +98,7 @@ def evaluate_episodes(spec: Spec, run_dir: Path, indices: list[int], threads: in
         torch.set_num_threads(threads)
     device = torch.device("cuda" if torch.cuda.is_available() and spec.train.device != "cpu" else "cpu")
     policy, normalizer = load_trained(spec, run_dir, device)
-    engine = InferenceEngine(policy, spec.inference_intervals())
+    engine = InferenceEngine(policy, spec.inference_intervals(), capture=spec.eval.capture)
     suite_task, init_states = episode_plan(spec, indices)
     env = make_env(spec.task, suite_task)
     text_ids = policy.tokenize([env.instruction])[0]
@@ -192,7 +192,7 @@ def evaluate(spec: Spec, run_dir: Path) -> Path:
         "label": out.name, "run_dir": str(run_dir), "training_hash": training_hash(spec), "task": spec.task.name,
         "schedule": {"name": (spec.eval.schedule or spec.schedule.name) if spec.components.fsa else "none (FSA off)",
                      "intervals": intervals},
-        "weights": weights, "untrained": spec.eval.untrained,
+        "weights": weights, "untrained": spec.eval.untrained, "capture": spec.eval.capture,
         "eval_seconds": round(seconds, 1), "workers": spec.eval.workers,
         "exec_horizon": spec.eval.exec_horizon, "seed": spec.eval.seed, "max_steps": spec.eval.max_steps or spec.task.horizon,
         "components": {"fsa": spec.components.fsa, "lvi": spec.components.lvi, "mls": spec.components.mls},

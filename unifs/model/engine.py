@@ -7,7 +7,10 @@
     engine.last_hidden["llm.3"]       # hidden states of this step, for drift analysis
 
 Inference intervals may differ from the training ones (any nested schedule with one interval per
-group). Timing covers the whole prediction, from the uint8 observation to the chunk on the host.
+group). Timing covers the whole prediction, from the uint8 observation to the chunk on the host
+(the observation's text is already tokenised). `capture="compile"` or `"graphs"` (`eval.capture`)
+runs each groups-ran pattern as one captured callable over fixed buffers (capture.py); the first
+step runs eagerly and makes those buffers.
 """
 from __future__ import annotations
 
@@ -15,20 +18,23 @@ import time
 
 import torch
 
+from .capture import CapturedSteps
 from .inputs import Observation
 from .policy import State, UniFSPolicy
 from .schedule import due_groups
 
 
 class InferenceEngine:
-    def __init__(self, policy: UniFSPolicy, intervals: list[int]):
+    def __init__(self, policy: UniFSPolicy, intervals: list[int], capture: str = "none"):
         self.policy = policy
         self.intervals = policy.schedule.check(intervals, "inference intervals")
+        self.captured = None if capture == "none" else CapturedSteps(policy, capture)
         self.reset()
 
     def reset(self) -> None:
         self.t = 0
-        self.cache: State = {}
+        # captured steps write into their fixed buffers; step 0 (every group due) overwrites them all
+        self.cache: State = self.captured.state if self.captured is not None and self.captured.ready else {}
         self.history: list[dict] = []
 
     @torch.no_grad()
@@ -39,10 +45,11 @@ class InferenceEngine:
         start, cpu_start = time.perf_counter(), time.process_time()
         device = self.policy.device
         groups = due_groups(self.intervals, self.t)
-        due = set(groups)
-        self.cache.update(obs.to(device).flat())
-        self.policy.run(self.cache, due=lambda unit: unit.group in due)
-        chunk = self.policy.expert.decode(self.cache[f"expert.{len(self.policy.expert.blocks) - 1}"])[0].cpu()
+        if self.captured is not None and self.captured.ready:
+            chunk = self.captured.step(obs, groups)
+        else:
+            chunk = self._eager_step(obs, groups)
+        chunk = chunk.float().cpu()  # a bf16 policy's chunk too
         if device.type == "cuda":
             torch.cuda.synchronize(device)
         self.history.append({
@@ -50,6 +57,16 @@ class InferenceEngine:
             "cpu_ms": (time.process_time() - cpu_start) * 1e3,  # all threads of this process; see docs/benchmarks.md
         })
         self.t += 1
+        return chunk
+
+    def _eager_step(self, obs: Observation, groups: list[int]) -> torch.Tensor:
+        due = set(groups)
+        self.cache.update(obs.to(self.policy.device).flat())
+        self.policy.run(self.cache, due=lambda unit: unit.group in due)
+        chunk = self.policy.expert.decode(self.cache[f"expert.{len(self.policy.expert.blocks) - 1}"])[0]
+        if self.captured is not None:  # the first step: every group ran, so every state key exists
+            self.captured.adopt(self.cache, chunk)
+            self.cache = self.captured.state
         return chunk
 
     @property
