@@ -1,4 +1,4 @@
-# unifs: `make install`, `make test`, `make run`, `make sweep NAME=smoke`
+# unifs: `make install`, `make test`, `make run`, `make sweep NAME=smoke`, `make gpu-bench OUT=DIR`
 PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
@@ -6,8 +6,9 @@ STAMP := $(VENV)/.installed
 LIBERO_STAMP := $(VENV)/.installed-libero
 NAME ?= smoke
 EXP ?= unifs
+OUT ?= gpu_bench_out
 
-.PHONY: install install-libero test run sweep clean-venv
+.PHONY: install install-libero test run sweep gpu-bench clean-venv
 
 install: $(STAMP)
 
@@ -43,6 +44,11 @@ run: install
 
 sweep: install
 	$(PY) -m unifs.sweep sweeps/$(NAME).yaml
+
+# The GPU bench (docs/benchmarks.md, "GPU bench: protocol") with the machine's own python3 and no
+# install: a bare GPU machine has torch and transformers but no .venv, robosuite or network.
+gpu-bench:
+	bash scripts/gpu_bench.sh $(OUT)
 
 clean-venv:
 	rm -rf $(VENV)
