@@ -85,8 +85,8 @@ class EvalConfig:
         "empty = checkpoint.pt", training=False,
     )
     capture: str = knob(
-        "none", "none: eager steps | compile: torch.compile each groups-ran pattern (CPU or GPU) | graphs: one CUDA "
-        "graph per pattern (GPU); outputs equal the eager engine's within 1e-5 in fp32 (unifs/model/capture.py)",
+        "none", "none: eager steps | compile: torch.compile each groups-ran pattern (CPU or GPU; equals eager "
+        "within 1e-5 in fp32 on a CPU) | graphs: one CUDA graph per pattern (GPU) (unifs/model/capture.py)",
         training=False,
     )
     untrained: bool = knob(
