@@ -23,7 +23,7 @@ FLOORS = {
     "unifs.config": 1,
     "unifs.model": 2, "unifs.envs": 2, "unifs.data": 2, "unifs.run_dirs": 2,
     "unifs.collect": 3,
-    "unifs.train": 4, "unifs.evaluate": 4, "unifs.bench": 4,
+    "unifs.train": 4, "unifs.evaluate": 4, "unifs.bench": 4, "unifs.gpu_bench": 4,
     "unifs.run": 5, "unifs.sweep": 5,
 }
 GROUND = {part for part, floor in FLOORS.items() if floor == 0}
