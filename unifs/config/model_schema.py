@@ -23,6 +23,10 @@ class TowerConfig:
     pos_init: str = knob("random", "position embeddings of a tower built from scratch: random (transformers' init) | "
                          "sincos (2D sine-cosine table, MAE-style; still learned); ignored with pretrained_dir",
                          neutral="random")
+    stem: str = knob("patch", "pixels to tokens: patch (the ViT patch embedding, one linear map per patch) | conv "
+                     "(half-size patches, GroupNorm, GELU, then a 3x3 stride-2 convolution to the same patch grid); "
+                     "random init only", neutral="patch")
+    stem_channels: int = knob(32, "channels of the conv stem's half-size patches; only with stem=conv", neutral=32)
 
 
 @dataclass
@@ -104,6 +108,12 @@ class ModelConfig:
             if t.pos_init == "sincos" and t.hidden_size % 4:
                 raise SpecError(f"{path}.{n}.pos_init=sincos needs hidden_size divisible by 4 (sin and cos of row "
                                 f"and column), got {t.hidden_size}", f"{path}.{n}.pos_init")
+            if t.stem not in ("patch", "conv"):
+                raise SpecError(f"{path}.{n}.stem={t.stem!r}: expected patch or conv", f"{path}.{n}.stem")
+            if t.stem == "conv" and (t.pretrained_dir or t.patch_size % 2 or t.stem_channels < 1):
+                raise SpecError(f"{path}.{n}.stem=conv needs an even patch_size (got {t.patch_size}), "
+                                f"stem_channels >= 1 (got {t.stem_channels}) and no pretrained_dir (a checkpoint "
+                                "brings its own patch embedding)", f"{path}.{n}.stem")
             if self.image_size % t.patch_size:
                 raise SpecError(f"{path}.image_size={self.image_size} is not a multiple of {path}.{n}.patch_size={t.patch_size}")
         vision_depth = min(depths)

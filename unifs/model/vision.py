@@ -6,6 +6,8 @@ which `patches()` drops: the LLM and the expert read patch tokens only.
 """
 from __future__ import annotations
 
+import math
+
 import torch
 import torch.nn.functional as F
 from torch import nn
@@ -39,7 +41,42 @@ def build_hf_tower(name: str, cfg: TowerConfig, image_size: int, attention: str)
         model = SiglipVisionModel(SiglipVisionConfig(intermediate_size=cfg.intermediate_size, vision_use_head=False, **shape))
     if cfg.pos_init == "sincos":
         set_sincos_positions(name, model, image_size // cfg.patch_size)
+    if cfg.stem == "conv":
+        set_conv_stem(name, model, ConvStem(cfg.hidden_size, cfg.patch_size, cfg.stem_channels))
     return model
+
+
+class ConvStem(nn.Module):
+    """Pixels (M, 3, H, W) -> the patch grid (M, width, H / patch, W / patch), like the ViT patch
+    embedding, but in two convolutions: patches of half the size (patch / 2, `channels` wide),
+    GroupNorm and GELU, then a 3x3 convolution of stride 2 over that finer grid. Each token then sees
+    an overlapping 1.5-patch neighbourhood through a non-linearity instead of one linear map of its
+    own patch: the spatial bias of the convolutional trunks that learn manipulation from few pixels
+    (robomimic's ResNet18, diffusion_policy). The tower's transformer layers stay as they are."""
+
+    def __init__(self, width: int, patch: int, channels: int):
+        super().__init__()
+        if patch % 2:  # the schema refuses such a spec (ModelConfig.validate)
+            raise ValueError(f"a conv stem needs an even patch size, got {patch}")
+        half = patch // 2
+        self.net = nn.Sequential(
+            nn.Conv2d(3, channels, half, stride=half), nn.GroupNorm(math.gcd(8, channels), channels), nn.GELU(),
+            nn.Conv2d(channels, width, 3, stride=2, padding=1),
+        )
+
+    @property
+    def weight(self) -> torch.Tensor:  # transformers casts pixels to the patch embedding's weight dtype
+        return self.net[-1].weight
+
+    def forward(self, pixels: torch.Tensor) -> torch.Tensor:
+        return self.net(pixels)
+
+
+def set_conv_stem(name: str, model: nn.Module, stem: ConvStem) -> None:
+    if name == "dinov2":
+        model.embeddings.patch_embeddings.projection = stem
+    else:
+        model.embeddings.patch_embedding = stem
 
 
 def sincos_2d(grid: int, width: int) -> torch.Tensor:
