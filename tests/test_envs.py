@@ -172,3 +172,32 @@ def test_swap_needs_memory():
                 return
         seen.append((red, green, nxt))
     raise AssertionError("no pair of alike scenes with different next cubes in seeds 0-7")
+
+
+def run_to_the_wait_then_pick(env, seed, cube):
+    """The swap expert up to the wait at home, then a pick-and-lift of `cube` (0 red, 1 green)."""
+    from unifs.envs.experts import body, move, pick
+
+    scene_at_the_wait(env, seed)
+    for action in pick(env, body(env, env.raw.cube_body_ids[cube]), grasp_steps=0):
+        env.step(action, render=False)  # the script reads the state after each step: run it lazily
+    up = env.state()["ee_pos"] + np.array([0, 0, 0.08])
+    for action in move(env, lambda: up, 1.0, max_steps=30):
+        env.step(action, render=False)
+    return env.milestones()
+
+
+def test_swap_milestones_follow_the_episode():
+    """The expert places the first cube and then lifts the other one ("correct"); lifting the first
+    cube again at the same moment is the "wrong" memory decision; other tasks report no phases."""
+    env = env_for("swap")
+    ep = expert_episode(env, 0, noise=0.05, record=False)
+    assert ep.success
+    assert env.milestones()["first_placed"] and env.milestones()["second_pick"] == "correct"
+    env.reset(1, render=False)
+    first = env.raw.start_zone.index(0)
+    got = run_to_the_wait_then_pick(env, 1, first)
+    assert got["first_placed"] and got["second_pick"] == "wrong", got
+    lift = env_for("lift")
+    lift.reset(0, render=False)
+    assert lift.milestones() == {}

@@ -44,3 +44,19 @@ def test_eval_labels():
     assert eval_label(load_spec("experiments/baseline.yaml")) == "full-h4"
     assert eval_label(load_spec("experiments/unifs.yaml", ["eval.intervals=[1,1,1,2,2]"])) == "n1-1-1-2-2-h4"
     assert eval_label(load_spec("experiments/unifs.yaml", ["eval.weights=snapshots/step_000500.pt"])) == "train-h4-step_000500"
+
+
+def test_phase_summary_counts_the_memory_decision_among_episodes_that_made_one():
+    from unifs.evaluate.closed_loop import ClosedLoopEpisode
+    from unifs.evaluate.outputs import eval_report
+
+    def ep(i, placed, pick, success):
+        return ClosedLoopEpisode(index=i, seed=i, success=success,
+                                 milestones={"first_placed": placed, "first_placed_step": 5 if placed else None, "second_pick": pick})
+
+    episodes = [ep(0, True, "correct", True), ep(1, True, "wrong", False), ep(2, True, "correct", False), ep(3, False, None, False)]
+    phases = eval_report(episodes, {"task": "swap"})["phases"]
+    assert phases["first_placed"] == {"rate": 0.75, "se": (0.75 * 0.25 / 4) ** 0.5, "hits": 3, "n": 4}
+    assert phases["memory_decision"]["hits"] == 2 and phases["memory_decision"]["n"] == 3
+    assert phases["success"]["hits"] == 1
+    assert "phases" not in eval_report([ClosedLoopEpisode(index=0, seed=0)], {"task": "lift"})

@@ -16,7 +16,8 @@ from robosuite.utils.transform_utils import quat2axisangle
 from unifs.config.task_schema import TaskConfig
 from unifs.errors import SpecError
 
-from . import swap  # noqa: F401  (registers SwapCubes with robosuite)
+from . import swap  # registers SwapCubes with robosuite
+from .swap_progress import SwapProgress
 from .tasks import task_info
 
 logging.getLogger("robosuite_logs").setLevel(logging.WARNING)
@@ -46,6 +47,7 @@ class TaskEnv:
             raise
         self.t = 0
         self._obs: dict = {}
+        self.progress: SwapProgress | None = None
 
     def make_raw(self):
         """The robosuite environment (a subclass builds another kind)."""
@@ -72,6 +74,7 @@ class TaskEnv:
         self.reseed(seed)
         self._obs = self.raw.reset()
         self.t = 0
+        self.progress = SwapProgress(self.raw) if isinstance(self.raw, swap.SwapCubes) else None
         self.set_render_quality()
         return self.observe() if render else self.state()
 
@@ -92,12 +95,18 @@ class TaskEnv:
             raise ValueError(f"action must have shape (7,), got {action.shape}")
         self._obs, reward, _, _ = self.raw.step(action)
         self.t += 1
+        if self.progress:
+            self.progress.update()
         success = self.success()
         done = success or self.t >= self.cfg.horizon
         return (self.observe() if render else None), float(reward), done, {"success": success, "t": self.t}
 
     def success(self) -> bool:
         return bool(self.raw._check_success())
+
+    def milestones(self) -> dict:
+        """The phases the episode has reached so far (Swap: unifs.envs.swap_progress); {} for other tasks."""
+        return self.progress.milestones() if self.progress else {}
 
     def state(self) -> dict[str, np.ndarray]:
         """Low-dimensional values of the current step (no rendering), as stored in the HDF5 layout."""

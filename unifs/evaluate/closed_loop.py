@@ -22,6 +22,7 @@ class ClosedLoopEpisode:
     drift_layers: list[str] = field(default_factory=list)
     frames: list[np.ndarray] = field(default_factory=list)  # (n_cams, H, W, 3) per prediction step, if kept
     chunks: list[np.ndarray] = field(default_factory=list)  # executed (T, D) chunks, if kept
+    milestones: dict = field(default_factory=dict)  # phases reached (Swap: first cube placed, second pick)
 
 
 def run_episode(env, engine, normalizer, make_observation, *, cameras: list[str], index: int, seed: int,
@@ -52,4 +53,5 @@ def run_episode(env, engine, normalizer, make_observation, *, cameras: list[str]
                 break
         obs = step_obs
     ep.drift, ep.drift_layers = drift.rows, drift.names or []
+    ep.milestones = env.milestones()
     return ep

@@ -84,7 +84,29 @@ def episode_row(ep: ClosedLoopEpisode) -> dict:
     row = {"episode": ep.index, "seed": ep.seed, "success": ep.success, "length": ep.length, "prediction_steps": len(ep.steps)}
     if ep.init_state is not None:
         row.update(task=ep.task, init_state=ep.init_state)
+    if ep.milestones:
+        row["milestones"] = ep.milestones
     return row
+
+
+def rate(hits: int, n: int) -> dict:
+    """A success share with its binomial standard error."""
+    p = hits / n if n else 0.0
+    return {"rate": p, "se": (p * (1 - p) / n) ** 0.5 if n else 0.0, "hits": hits, "n": n}
+
+
+def phase_summary(episodes: list[ClosedLoopEpisode]) -> dict | None:
+    """Swap's phases (unifs.envs.swap_progress): (a) first cube placed, over all episodes; (b) the memory
+    decision, the share of correct second picks among the episodes that made one (chance 50 %); (c) success."""
+    tracked = [ep for ep in episodes if ep.milestones]
+    if not tracked:
+        return None
+    picks = [ep.milestones["second_pick"] for ep in tracked if ep.milestones.get("second_pick")]
+    return {
+        "first_placed": rate(sum(bool(ep.milestones["first_placed"]) for ep in tracked), len(tracked)),
+        "memory_decision": rate(picks.count("correct"), len(picks)),
+        "success": rate(sum(bool(ep.success) for ep in tracked), len(tracked)),
+    }
 
 
 def eval_report(episodes: list[ClosedLoopEpisode], meta: dict) -> dict:
@@ -99,6 +121,7 @@ def eval_report(episodes: list[ClosedLoopEpisode], meta: dict) -> dict:
         "per_episode": [episode_row(ep) for ep in episodes],
         "per_task": tasks,
         "latency_ms": latency_summary(steps),
+        **({"phases": phases} if (phases := phase_summary(episodes)) else {}),
     }
 
 
