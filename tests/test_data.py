@@ -158,6 +158,19 @@ def test_normalizer():
                                atol=1e-5)
 
 
+def test_normalizer_without_clipping_keeps_the_tail():
+    """data.clip_actions=false: a label beyond the 1st-99th percentile range is scaled, not cut, so
+    the policy can learn it (and unnormalising gives it back)."""
+    rng = np.random.default_rng(0)
+    acts = rng.uniform(-0.2, 0.2, (1000, 7))
+    acts[0, 1] = 0.6  # one fast sideways move, as at the start of a Lift demo far off the cube
+    norm = ActionNormalizer.fit(acts)
+    clipped, kept = norm.normalize(acts), norm.normalize(acts, clip=False)
+    assert clipped[0, 1] == 1.0 and kept[0, 1] > 2.5
+    np.testing.assert_array_equal(kept[1:][np.abs(kept[1:]) <= 1], clipped[1:][np.abs(kept[1:]) <= 1])
+    np.testing.assert_allclose(norm.unnormalize(kept)[0, 1], 0.6, atol=1e-6)
+
+
 def test_normalizer_json(tmp_path):
     norm = ActionNormalizer.fit(np.random.default_rng(0).normal(size=(50, 7)))
     norm.save(tmp_path / "stats.json")
@@ -248,3 +261,16 @@ def test_random_shift_moves_each_trajectory_and_camera_as_one():
     assert not np.array_equal(shifted, images)
     assert np.array_equal(random_shift(images, np.random.default_rng(1), pad=2), shifted)  # seeded
     assert random_shift(images, rng, pad=0) is images
+
+
+def test_loader_keeps_the_action_tail_when_asked(tmp_path):
+    path = tmp_path / "demos.hdf5"
+    eps = write_unifs(path, [20, 6, 11])
+    ds = DemoDataset(path, CAMS)
+    acts = np.concatenate([e.actions for e in eps])
+    norm = ActionNormalizer(np.quantile(acts, 0.25, 0), np.quantile(acts, 0.75, 0), np.arange(7) != 6)  # a narrow range
+    batches = {}
+    for clip in (True, False):
+        sampler = TemporalBatchSampler(ds.lengths, window=16, samples_per_traj=8, trajectories_per_batch=2, seed=0)
+        batches[clip] = TemporalBatchLoader(ds, sampler, norm, chunk_size=8, clip_actions=clip).next_batch()["actions"]
+    assert np.abs(batches[True][..., :6]).max() <= 1 < np.abs(batches[False][..., :6]).max()

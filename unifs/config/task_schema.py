@@ -31,6 +31,10 @@ class DataConfig:
         0, "random-shift augmentation in training: pad by this many pixels and crop back at a random "
         "offset, one per trajectory and camera of a batch; 0 = off",
     )
+    clip_actions: bool = knob(
+        True, "clip normalised training targets to [-1, 1] (OpenVLA's 1st-99th percentile range); false = keep "
+        "the tail beyond it, e.g. Lift's fast sideways moves of the demos that start far off", neutral=True,
+    )
     cache_images_mb: int = knob(1024, "hold all images in memory when they take at most this many MiB; 0 = never",
                                 training=False)
 

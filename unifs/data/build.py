@@ -28,4 +28,5 @@ def build_loader(spec, path: str | Path, seed: int | None = None) -> TemporalBat
     ds = DemoDataset(path, spec.task.cameras, spec.data.num_demos, spec.data.cache_images_mb)
     sampler = TemporalBatchSampler(ds.lengths, spec.data.window, spec.data.samples_per_traj,
                                    spec.train.trajectories_per_batch, spec.train.seed if seed is None else seed)
-    return TemporalBatchLoader(ds, sampler, load_normalizer(path), spec.model.chunk_size, spec.data.shift_pixels)
+    return TemporalBatchLoader(ds, sampler, load_normalizer(path), spec.model.chunk_size, spec.data.shift_pixels,
+                               spec.data.clip_actions)

@@ -21,7 +21,7 @@ from .sampler import TemporalBatchSampler
 
 class TemporalBatchLoader:
     def __init__(self, dataset: DemoDataset, sampler: TemporalBatchSampler, normalizer: ActionNormalizer,
-                 chunk_size: int, shift_pixels: int = 0):
+                 chunk_size: int, shift_pixels: int = 0, clip_actions: bool = True):
         if sampler.lengths != dataset.lengths:
             raise ValueError("the sampler was built for other trajectories than the dataset holds")
         self.dataset = dataset
@@ -29,6 +29,7 @@ class TemporalBatchLoader:
         self.normalizer = normalizer
         self.chunk_size = chunk_size
         self.shift_pixels = shift_pixels
+        self.clip_actions = clip_actions
 
     def next_batch(self, part: slice = slice(None)) -> dict[str, Any]:
         """The next batch; `part` keeps only some of its trajectories (one process's share of a global
@@ -44,7 +45,7 @@ class TemporalBatchLoader:
         return {
             "images": random_shift(images, offsets_rng, self.shift_pixels) if self.shift_pixels else images,
             "proprio": np.stack([ds.proprio(d, s) for d, s in zip(demos, steps)]),
-            "actions": self.normalizer.normalize(chunks),
+            "actions": self.normalizer.normalize(chunks, clip=self.clip_actions),
             "instruction": [ds.instruction] * len(demos),
             "indices": steps.astype(np.int64),
             "demos": demos.astype(np.int64),

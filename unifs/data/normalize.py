@@ -1,6 +1,8 @@
 """Action normalisation: per-dimension 1st/99th percentiles mapped to [-1, 1] (OpenVLA style).
 
-The gripper dimension (already -1 / +1) is left as it is. Values outside [q01, q99] clip to ±1.
+The gripper dimension (already -1 / +1) is left as it is. Values outside [q01, q99] clip to ±1,
+unless `clip=False`: OpenVLA clips because it bins actions into tokens, while an L1 regression can
+take the tail as it is (on Lift the tail is the first frames of the demos that start far off).
 A dimension with q01 == q99 (e.g. rotation, which the experts never command) maps to 0.
 Statistics are JSON: stored in the demo file (`data` attribute `action_stats`) and copied to runs.
 """
@@ -40,11 +42,11 @@ class ActionNormalizer:
         mask[[k for k in keep if k < dim]] = False
         return cls(-np.ones(dim), np.ones(dim), mask)
 
-    def normalize(self, actions: np.ndarray) -> np.ndarray:
+    def normalize(self, actions: np.ndarray, clip: bool = True) -> np.ndarray:
         a = np.asarray(actions, dtype=np.float32)
         span = (self.q99 - self.q01).astype(np.float32)
         scaled = np.where(span > EPS, 2 * (a - self.q01) / np.maximum(span, EPS) - 1, 0.0)
-        return np.where(self.mask, np.clip(scaled, -1, 1), a).astype(np.float32)
+        return np.where(self.mask, np.clip(scaled, -1, 1) if clip else scaled, a).astype(np.float32)
 
     def unnormalize(self, actions: np.ndarray) -> np.ndarray:
         a = np.asarray(actions, dtype=np.float32)
