@@ -10,6 +10,7 @@ model:
     num_heads: 4
     intermediate_size: 128
     patch_size: 8
+    stem: conv  # a small conv stem in place of the linear patch embedding (docs/benchmarks.md: +8 points on Lift)
     layer_groups: [0, 0, 1, 2]
   siglip:
     enabled: true
@@ -18,6 +19,7 @@ model:
     num_heads: 4
     intermediate_size: 128
     patch_size: 8
+    stem: conv  # a small conv stem in place of the linear patch embedding (docs/benchmarks.md: +8 points on Lift)
     layer_groups: [0, 0, 1, 2]
   llm:
     hidden_size: 128
@@ -31,6 +33,9 @@ model:
   expert:
     num_heads: 4
     intermediate_size: 256
+    # the raw-token gates start open: with LVI, fresh visual features reach the fast expert blocks
+    # only through them, and from 0 they move by at most lr per step
+    gate_init: 1.0
   # the LLM reads each camera's 8 x 8 patch grid pooled to 4 x 4 (32 image tokens instead of 128:
   # the LLM was 56 % of the FLOPs); the expert still reads the full grid from the vision latents
   llm_image_pool: 2
