@@ -39,7 +39,8 @@ def test_latency_summary_overall_and_per_pattern():
 
 def test_eval_labels():
     assert eval_label(load_spec("experiments/unifs.yaml")) == "train-h4"  # Lift predicts every 4 steps
-    assert eval_label(load_spec("experiments/unifs.yaml", ["task=stack"])) == "train-h8"
+    assert eval_label(load_spec("experiments/unifs.yaml", ["task=stack"])) == "train-h4"  # so does Stack (its task file)
+    assert eval_label(load_spec("experiments/unifs.yaml", ["task=stack", "eval.exec_horizon=8"])) == "train-h8"
     assert eval_label(load_spec("experiments/unifs.yaml", ["eval.schedule=ratio_32x", "eval.exec_horizon=4"])) == "ratio_32x-h4"
     assert eval_label(load_spec("experiments/baseline.yaml")) == "full-h4"
     assert eval_label(load_spec("experiments/unifs.yaml", ["eval.intervals=[1,1,1,2,2]"])) == "n1-1-1-2-2-h4"

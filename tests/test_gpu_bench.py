@@ -65,8 +65,9 @@ def test_cpu_smoke_writes_the_json_and_the_table(tmp_path):
                                       "unifs-fp32-compile", "unifs-fp32-eager"]
     for name, run in result["runs"].items():
         for key in ("full_ms", "full_p90_ms", "mean_ms", "fastest_ms", "slowest_ms", "p50_ms", "p90_ms", "step_ms",
-                    "measured_speedup", "theoretical_speedup", "efficiency", "peak_memory_mib", "max_abs_diff_vs_eager"):
+                    "measured_speedup", "theoretical_speedup", "efficiency", "peak_memory_mib"):
             assert key in run, (name, key)
+        assert ("max_abs_diff_vs_eager" in run) == (run["capture"] != "none"), name  # a capture is compared with eager
         assert len(run["step_ms"]) == 16, name  # one timed cycle
     assert result["runs"]["unifs-fp32-compile"]["max_abs_diff_vs_eager"] <= 1e-5
     assert result["exactness"]["max_abs_diff_engine_ffr_fp32"] <= 1e-5
