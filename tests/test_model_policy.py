@@ -20,17 +20,36 @@ def step_through(engine: InferenceEngine, obs: Observation) -> torch.Tensor:
 
 @pytest.mark.parametrize("variant", list(VARIANTS))
 def test_engine_equals_ffr_training_forward(variant):
+    """34 steps: past the slowest (16-step) group's second and third refreshes (t = 16, 32), so a
+    cache that goes stale after its first block shows."""
     policy = micro_policy(**VARIANTS[variant])
-    obs = temporal_batch(policy, k=16)
+    obs = temporal_batch(policy, k=34)
     with torch.no_grad():
         chunks = policy.forward_train(obs)[-1][0]
     stepped = step_through(InferenceEngine(policy, policy.intervals), obs)
-    assert stepped.shape == (16, 8, 7)
+    assert stepped.shape == (34, 8, 7)
     torch.testing.assert_close(stepped, chunks, rtol=0, atol=1e-5)
     # FFR is doing something: the cached answer differs from the uncached one at non-block-start steps
     with torch.no_grad():
         plain = policy.forward_train(obs, [1] * 5)[-1][0]
     assert (plain - chunks).abs().max() > 1e-4
+
+
+def test_engine_equals_ffr_at_128x_past_the_slowest_groups_second_refresh():
+    """Inference and training at a schedule other than the training one ([1, 8, 32, 64, 128]):
+    136 steps cover the 128-step group's refresh at t = 128 and the steps after it."""
+    intervals = [1, 8, 32, 64, 128]
+    policy = micro_policy()
+    obs = temporal_batch(policy, k=136)
+    with torch.no_grad():
+        chunks = policy.forward_train(obs, intervals)[-1][0]
+    engine = InferenceEngine(policy, intervals)
+    stepped = step_through(engine, obs)
+    torch.testing.assert_close(stepped, chunks, rtol=0, atol=1e-5)
+    assert [t for t, h in enumerate(engine.history) if 4 in h["groups_ran"]] == [0, 128]
+    with torch.no_grad():  # the held groups matter: refreshing every step gives other actions
+        plain = policy.forward_train(obs, [1] * 5)[-1][0]
+    assert (plain[120:] - chunks[120:]).abs().max() > 1e-4
 
 
 @pytest.mark.parametrize("variant", list(VARIANTS))
@@ -90,13 +109,37 @@ def test_cached_step_runs_only_the_due_groups():
     engine = InferenceEngine(policy, [1, 2, 4, 8, 16])
     step_through(engine, obs)
     assert [h["groups_ran"] for h in engine.history[:5]] == [[0, 1, 2, 3, 4], [0], [0, 1], [0], [0, 1, 2]]
-    assert all(h["ms"] > 0 for h in engine.history)
     # towers [0, 0, 1, 2], LLM [2, 3, 4, 4]; expert with LVI reads llm.3, llm.2, llm.1, llm.0, vision.3, .2, .1
     runs = {0: 16, 1: 8, 2: 4, 3: 2, 4: 1}
     groups = {"dinov2": [0, 0, 1, 2], "siglip": [0, 0, 1, 2], "llm": [2, 3, 4, 4], "expert": [4, 4, 3, 2, 2, 1, 0]}
     expected = {f"{m}.{i}": runs[g] for m, gs in groups.items() for i, g in enumerate(gs)}
     assert counts == expected
     assert policy.schedule.expert_groups == groups["expert"]
+
+
+def test_step_time_covers_the_whole_prediction():
+    """history's ms runs from the observation to the chunk: a delay in the unit loop and one in the
+    decoding head both fall inside it, and it is never more than the call took; cpu_ms is CPU
+    time, which sleeping does not use."""
+    import time
+
+    policy = micro_policy()
+    engine = InferenceEngine(policy, policy.intervals)
+    obs = temporal_batch(policy, k=1)[0, 0]
+
+    def delayed(f):
+        def wrapper(*args, **kwargs):
+            time.sleep(0.03)
+            return f(*args, **kwargs)
+        return wrapper
+
+    policy.run, policy.expert.decode = delayed(policy.run), delayed(policy.expert.decode)
+    t0 = time.perf_counter()
+    engine.step(obs)
+    outside = (time.perf_counter() - t0) * 1e3
+    record = engine.history[-1]
+    assert 60 <= record["ms"] <= outside
+    assert record["cpu_ms"] < record["ms"] - 50
 
 
 def test_inference_may_use_another_nested_schedule():
@@ -223,17 +266,58 @@ def test_one_tower_and_any_image_size():
 
 
 def test_padding_is_not_attended():
-    """Changing only pad tokens' ids would matter if pads were attended; same text, same output."""
+    """What a padded instruction position holds never reaches the actions: not through the LLM's
+    attention (the pads' embeddings changed: every LLM state at a real position stays the same)
+    and not through the expert's raw attention over LLM latents, `llm.valid` (the pads' hidden
+    states after the last LLM layer changed, which only the expert reads). The expert's gates are
+    opened: at 0 (the micro default) its raw path adds nothing and could not show a leak."""
     policy = micro_policy()
-    obs = temporal_batch(policy, k=1, texts=["lift"])
-    other = Observation(obs.images, obs.proprio, obs.text_ids.clone())
     with torch.no_grad():
-        base = policy.forward_train(obs)[-1]
-        ids = other.text_ids
-        ids[ids == policy.tokenizer.pad_id] = 0  # pad id stays 0: sanity
-        assert torch.equal(policy.forward_train(other)[-1], base)
-        short = Observation(obs.images, obs.proprio, policy.tokenize(["lifts"])[:, None])
-        assert not torch.equal(policy.forward_train(short)[-1], base)
+        for block in policy.expert.blocks:
+            block.gate.fill_(1.0)
+    obs = temporal_batch(policy, k=1, texts=["lift"])[0, 0]  # 4 bytes, then 4 pads
+    pad = policy.tokenizer.pad_id
+    images = 8  # the LLM sequence: [8 image tokens, 8 text tokens, 4 ActionQuery tokens]
+    pads = images + torch.nonzero(obs.text_ids == pad).flatten()
+    real = torch.ones(20, dtype=torch.bool)
+    real[pads] = False
+    assert pads.tolist() == [12, 13, 14, 15]
+
+    def step() -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        engine = InferenceEngine(policy, policy.intervals)
+        return engine.step(obs), engine.last_hidden
+
+    base, hidden = step()
+    noise = torch.randn(policy.llm.width, generator=torch.Generator().manual_seed(3))
+    with torch.no_grad():
+        policy.llm.embed_tokens.weight[pad] += 5 * noise
+    chunk, changed = step()
+    with torch.no_grad():
+        policy.llm.embed_tokens.weight[pad] -= 5 * noise
+    assert (changed["llm.input"][pads] - hidden["llm.input"][pads]).abs().min() > 0.1  # the pads do differ
+    for layer in ("llm.0", "llm.1", "llm.2", "llm.3"):
+        torch.testing.assert_close(changed[layer][real], hidden[layer][real], rtol=0, atol=1e-6, msg=layer)
+    torch.testing.assert_close(chunk, base, rtol=0, atol=1e-6)
+
+    def replace_after_last_layer(positions: torch.Tensor):
+        def hook(module, args, out):
+            h = out[0] if isinstance(out, tuple) else out
+            h = h.clone()
+            h[:, positions] = 5 * noise
+            return (h, *out[1:]) if isinstance(out, tuple) else h
+        return policy.llm.layers[-1].register_forward_hook(hook)
+
+    handle = replace_after_last_layer(pads)
+    chunk, changed = step()
+    handle.remove()
+    assert (changed["llm.3"][pads] - hidden["llm.3"][pads]).abs().min() > 0.1
+    torch.testing.assert_close(chunk, base, rtol=0, atol=1e-6)
+    handle = replace_after_last_layer(torch.tensor([11]))  # the last real text position: read, so it shows
+    chunk, _ = step()
+    handle.remove()
+    assert (chunk - base).abs().max() > 1e-4
+    short = Observation(obs.images, obs.proprio, policy.tokenize(["lifts"])[0])
+    assert (InferenceEngine(policy, policy.intervals).step(short) - base).abs().max() > 1e-4
 
 
 def test_byte_tokenizer_pads_and_truncates():
