@@ -2,13 +2,12 @@
 from __future__ import annotations
 
 import dataclasses
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 import yaml
 
+from proc_helpers import PYTHON, run
 from unifs.config import dump_spec, load_spec, training_diff, training_hash
 from unifs.config.fields import field_doc
 from unifs.config.load import explain_spec, load_with_provenance
@@ -194,8 +193,7 @@ def test_bad_files_and_choices(exp):
     (["--explain", "train.steps=5"], 0, "set by: override train.steps=5", ""),
 ])
 def test_cli(args, rc, out, err):
-    proc = subprocess.run([sys.executable, "-m", "unifs.config", str(UNIFS), *args],
-                          capture_output=True, text=True, cwd=ROOT)
+    proc = run([PYTHON, "-m", "unifs.config", str(UNIFS), *args], timeout=120)
     assert proc.returncode == rc, proc.stderr
     assert out in proc.stdout and err in proc.stderr
     assert "Traceback" not in proc.stderr
@@ -214,7 +212,8 @@ def test_every_field_has_a_one_line_doc():
     walk(Spec())
 
 
-def test_explain_names_the_file_of_each_value():
+def test_explain_names_the_file_of_each_value(monkeypatch):
+    monkeypatch.chdir(ROOT)  # files are named relative to the working directory when they lie below it
     spec, prov, _ = load_with_provenance(UNIFS, ["train.steps=5"])
     text = explain_spec(spec, prov)
     assert "model.llm.hidden_size = 128\n    set by: experiments/model/tiny.yaml" in text
@@ -246,6 +245,17 @@ def test_training_hash_ignores_eval_run_and_labels_but_not_training_fields():
     assert training_hash(load_spec(UNIFS)) == base  # stable across loads
     diff = training_diff(load_spec(UNIFS), load_spec(UNIFS, ["train.steps=1", "eval.episodes=2"]))
     assert diff == ["train.steps: 8000 -> 1"]
+
+
+def test_the_shipped_specs_keep_their_training_hashes(tmp_path):
+    """Literal values: a new canonical form, or a knob added at a value that is not neutral, would
+    rename every trained run (runs/<name>-<hash>/) without another test failing. Changing them is
+    a decision (every existing run retrains), not a refresh of this test. Also from another working
+    directory, through the command line."""
+    assert training_hash(load_spec(UNIFS)) == "a3c4bc98e944"
+    assert training_hash(load_spec(ROOT / "experiments/baseline.yaml")) == "721a3c11f16a"
+    proc = run([PYTHON, "-m", "unifs.config", str(UNIFS), "--hash"], cwd=tmp_path, timeout=120)
+    assert (proc.returncode, proc.stdout.strip()) == (0, "a3c4bc98e944"), proc.stderr
 
 
 def test_shipped_experiments_compose():
