@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import csv
 import os
-import subprocess
+import signal
 import sys
 import time
 from pathlib import Path
@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 
 from model_helpers import sigint_delivered  # noqa: F401  (fixture)
+from proc_helpers import run
 import yaml
 from test_sweep_run import MICRO, demos, sweep_cmd  # noqa: F401  (demos: the micro demo file fixture)
 
@@ -123,21 +124,27 @@ def test_local_cluster_runs_the_jobs_and_reports_each_failure(tmp_path):
 
 @pytest.mark.usefixtures("sigint_delivered")
 def test_ctrl_c_cancels_the_jobs_still_running(tmp_path):
+    """The sleeper would outlive the test by far (and submitit's own time limit, 10 min): only the
+    cancel ends it within the 60 s it is given."""
     pid_file = tmp_path / "sleeper.pid"
     sleeper = job(tmp_path, "sleeper", python(f"import os, time; open({str(pid_file)!r}, 'w').write(str(os.getpid())); "
-                                              "time.sleep(60)"))
+                                              "time.sleep(3600)"))
     quick = job(tmp_path, "quick", python(f"import os, time\nwhile not os.path.exists({str(pid_file)!r}): time.sleep(0.1)"))
 
     def interrupt(j: Job, rc: int, seconds: float) -> None:
         raise KeyboardInterrupt  # as Ctrl-C in the runner while it waits
 
     with pytest.raises(KeyboardInterrupt):
-        SlurmLauncher({"cluster": "local", "time_min": 2}, tmp_path / "slurm").run([sleeper, quick], interrupt)
+        SlurmLauncher({"cluster": "local", "time_min": 10}, tmp_path / "slurm").run([sleeper, quick], interrupt)
     pid = int(pid_file.read_text())
-    deadline = time.time() + 60
-    while alive(pid) and time.time() < deadline:
-        time.sleep(0.2)
-    assert not alive(pid), "the running job was left running"
+    try:
+        deadline = time.monotonic() + 60
+        while alive(pid) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert not alive(pid), "the running job was left running"
+    finally:
+        if alive(pid):
+            os.kill(pid, signal.SIGKILL)
 
 
 def alive(pid: int) -> bool:
@@ -173,8 +180,7 @@ def test_sweep_through_submitit_trains_evaluates_and_reports_a_failed_row(demos,
         "name": "mini", "base": str(BASE), "overrides": MICRO + [f"data.path={demos}"],
         "grid": {"row": {"broken": ["data.num_demos=99"], "fine": []}},  # the file has 2 demos
         "launcher": {"slurm": {"cluster": "local", "time_min": 10}}}, sort_keys=False))
-    proc = subprocess.run(sweep_cmd(path, tmp_path) + ["--launcher", "slurm"], cwd=ROOT, capture_output=True,
-                          text=True)
+    proc = run(sweep_cmd(path, tmp_path) + ["--launcher", "slurm"], timeout=600)
     assert proc.returncode == 1, proc.stdout[-2000:] + proc.stderr[-2000:]
     assert "FAILED" in proc.stdout and "train.out" in proc.stderr
     with open(tmp_path / "out" / "mini" / "results.csv") as f:
@@ -186,7 +192,6 @@ def test_sweep_through_submitit_trains_evaluates_and_reports_a_failed_row(demos,
 def test_a_stopped_local_sweep_stops_its_jobs_and_starts_no_other(tmp_path):
     """SIGTERM to the sweep (a batch job's kill, a time limit) reaches the running job, which can save
     a checkpoint; the job not yet started never starts."""
-    import signal
     import threading
 
     from unifs.sweep.launch import LocalLauncher
@@ -207,9 +212,8 @@ def test_a_stopped_local_sweep_stops_its_jobs_and_starts_no_other(tmp_path):
 
     reported, before = [], signal.getsignal(signal.SIGTERM)
     threading.Thread(target=stop_when_started, daemon=True).start()
-    t0 = time.time()
-    with pytest.raises(KeyboardInterrupt):
+    with pytest.raises(KeyboardInterrupt):  # a job that missed the SIGTERM would sleep on and exit 0
         LocalLauncher(1).run(jobs, lambda j, rc, s: reported.append((j.name, rc)))
-    assert stopped.exists() and reported == [("long", 3)] and time.time() - t0 < 30
+    assert stopped.exists() and reported == [("long", 3)]
     assert not jobs[1].log.exists()
     assert signal.getsignal(signal.SIGTERM) is before  # the handler is only the sweep's while it runs

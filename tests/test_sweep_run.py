@@ -5,14 +5,12 @@ import csv
 import os
 import re
 import signal
-import subprocess
-import sys
-import time
 from pathlib import Path
 
 import pytest
 
 from model_helpers import sigint_delivered  # noqa: F401  (fixture)
+from proc_helpers import PYTHON, finish, run, start, wait_for
 import yaml
 
 from analysis.io import load_results
@@ -39,7 +37,7 @@ def write_sweep(tmp_path: Path, demos: Path, rows: dict) -> Path:
 
 
 def sweep_cmd(sweep: Path, tmp_path: Path) -> list[str]:
-    return [sys.executable, "-m", "unifs.sweep", str(sweep), "--runs-dir", str(tmp_path / "runs"),
+    return [PYTHON, "-m", "unifs.sweep", str(sweep), "--runs-dir", str(tmp_path / "runs"),
             "--out", str(tmp_path / "out")]
 
 
@@ -56,24 +54,25 @@ def test_killed_sweep_restarts_without_redoing_finished_runs(demos, tmp_path):
     # the second training is long enough to be still running when the first one's trained.json is
     # seen, however loaded the machine: the kill always leaves work for the restart
     sweep = write_sweep(tmp_path, demos, {"baseline": ROWS["baseline"], "UniFS": ["train.steps=60"]})
-    proc = subprocess.Popen(sweep_cmd(sweep, tmp_path), cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                            text=True, start_new_session=True)
-    deadline = time.time() + 180
-    started = lambda: len(list((tmp_path / "runs").glob("*/train.out"))) == 2  # noqa: E731  (logs open before the job)
-    while not (list((tmp_path / "runs").glob("*/trained.json")) and started()) and time.time() < deadline:
-        time.sleep(0.5)
+    proc = start(sweep_cmd(sweep, tmp_path), merge=True)
+    # the event itself: the first training has finished and the second one has started (its log
+    # opens before the job); the bound only guards against a hang
+    started = lambda: len(list((tmp_path / "runs").glob("*/train.out"))) == 2  # noqa: E731
+    wait_for(lambda: bool(list((tmp_path / "runs").glob("*/trained.json"))) and started(),
+             "the first training done and the second started", proc)
     os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C reaches the runner and its running job
-    stopped_output, _ = proc.communicate(timeout=60)
-    assert proc.returncode == 130
+    stopped = finish(proc, timeout=120)
+    stopped_output = stopped.stdout
+    assert proc.returncode == 130, stopped_output[-3000:]
     finished = [p.parent.name for p in (tmp_path / "runs").glob("*/trained.json")]
-    assert finished, "the first training did not finish in time"
+    assert len(finished) == 1, stopped_output[-3000:]
     # Ctrl-C in its handler (130), in its imports (-2), or before it started (-15): stopped, not failed
     assert re.search(r"train UniFS \(\w+\): stopped \(exit (130|-2|-15)\), resumable", stopped_output), stopped_output
     assert "FAILED" not in stopped_output
     # a stopped sweep still writes its results: here no row is evaluated yet
     assert (tmp_path / "out" / "mini" / "results.md").read_text().startswith("0 of 2 rows evaluated.")
     before = commands_run(tmp_path / "runs")
-    done = subprocess.run(sweep_cmd(sweep, tmp_path), cwd=ROOT, capture_output=True, text=True)
+    done = run(sweep_cmd(sweep, tmp_path), timeout=600)
     assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
     assert f"{len(finished)} trained" in done.stdout
     for h in finished:  # finished trainings were not started again
@@ -87,15 +86,15 @@ def test_killed_sweep_restarts_without_redoing_finished_runs(demos, tmp_path):
     assert "Measured compute: " in (tmp_path / "out" / "mini" / "results.md").read_text()
     after = commands_run(tmp_path / "runs")
     assert after > before
-    again = subprocess.run(sweep_cmd(sweep, tmp_path), cwd=ROOT, capture_output=True, text=True)
+    again = run(sweep_cmd(sweep, tmp_path), timeout=300)
     assert again.returncode == 0 and "0 to train, 0 to evaluate" in again.stdout
     assert commands_run(tmp_path / "runs") == after  # everything done: nothing started
 
 
 def test_a_failing_run_does_not_stop_the_others_and_fails_the_sweep(demos, tmp_path):
     sweep = write_sweep(tmp_path, demos, {"broken": ["data.num_demos=99"], "fine": []})  # the file has 2 demos
-    proc = subprocess.run(sweep_cmd(sweep, tmp_path), cwd=ROOT, capture_output=True, text=True)
-    assert proc.returncode == 1
+    proc = run(sweep_cmd(sweep, tmp_path), timeout=600)
+    assert proc.returncode == 1, proc.stdout[-2000:] + proc.stderr[-2000:]
     assert "FAILED" in proc.stdout and "train.out" in proc.stderr
     with open(tmp_path / "out" / "mini" / "results.csv") as f:
         assert [r["row"] for r in csv.DictReader(f)] == ["fine"]
@@ -103,6 +102,6 @@ def test_a_failing_run_does_not_stop_the_others_and_fails_the_sweep(demos, tmp_p
 
 def test_dry_run_prints_the_plan_and_runs_nothing(demos, tmp_path):
     sweep = write_sweep(tmp_path, demos, ROWS)
-    proc = subprocess.run(sweep_cmd(sweep, tmp_path) + ["--dry-run"], cwd=ROOT, capture_output=True, text=True)
+    proc = run(sweep_cmd(sweep, tmp_path) + ["--dry-run"], timeout=120)
     assert proc.returncode == 0 and "2 to train, 2 to evaluate" in proc.stdout
     assert not (tmp_path / "runs").exists()

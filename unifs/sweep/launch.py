@@ -110,8 +110,18 @@ class LocalLauncher:
 
 
 def run_in_subprocess(command: list[str], log_path: str, cwd: str) -> int:
-    """What a Slurm job executes (must be importable, hence top level): the command, logged."""
-    return run_logged(command, Path(log_path), int(os.environ.get("SLURM_CPUS_PER_TASK", "1")), cwd)
+    """What a Slurm job executes (must be importable, hence top level): the command, logged.
+    Interrupted (submitit's cancel of a local job sends SIGINT to this process alone), it passes
+    SIGTERM on to the command, which would otherwise be left running."""
+    running: list[subprocess.Popen] = []
+    try:
+        return run_logged(command, Path(log_path), int(os.environ.get("SLURM_CPUS_PER_TASK", "1")), cwd,
+                          started=running.append)
+    except KeyboardInterrupt:
+        for proc in running:
+            if proc.poll() is None:
+                proc.terminate()
+        raise
 
 
 def import_submitit():
