@@ -5,8 +5,6 @@ import csv
 import json
 import os
 import re
-import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -14,6 +12,7 @@ import numpy as np
 import pytest
 import torch
 
+from proc_helpers import PYTHON, child_env, finish, run, start, wait_for
 from unifs.collect import ensure_dataset
 from unifs.config import load_spec
 from unifs.errors import SpecError
@@ -22,6 +21,7 @@ from unifs.run_dirs import CHECKPOINT, claim_run_dir, training_lock
 from unifs.train import loop
 
 ROOT = Path(__file__).resolve().parents[1]
+UNIFS = str(ROOT / "experiments/unifs.yaml")
 MICRO = ["model=micro", "task.camera_size=16", "collect.episodes=2", "data.samples_per_traj=8",
          "train.trajectories_per_batch=2", "train.warmup_steps=1", "train.log_every=1", "train.device=cpu"]
 
@@ -29,12 +29,12 @@ MICRO = ["model=micro", "task.camera_size=16", "collect.episodes=2", "data.sampl
 @pytest.fixture(scope="module")
 def demos(tmp_path_factory) -> Path:
     path = tmp_path_factory.mktemp("data") / "lift16.hdf5"
-    ensure_dataset(load_spec(ROOT / "experiments/unifs.yaml", MICRO + [f"data.path={path}"]))
+    ensure_dataset(load_spec(UNIFS, MICRO + [f"data.path={path}"]))
     return path
 
 
 def spec_for(demos: Path, run_dir: Path, *extra: str):
-    return load_spec(ROOT / "experiments/unifs.yaml", MICRO + [f"data.path={demos}", f"run.dir={run_dir}", *extra])
+    return load_spec(UNIFS, MICRO + [f"data.path={demos}", f"run.dir={run_dir}", *extra])
 
 
 def train_run(spec) -> Path:
@@ -53,22 +53,32 @@ def log_rows(run_dir: Path) -> list[dict]:
 
 
 def test_interrupted_training_resumes_to_the_same_weights(demos, tmp_path, monkeypatch):
+    """SIGTERM (or Ctrl-C) lands in the middle of step 3, its batch drawn, its update not yet made:
+    the step finishes, the checkpoint holds 3 whole steps, and the resumed run ends bit-identical."""
+    import signal
+
+    from unifs.model.policy import UniFSPolicy
+
     whole = train_run(spec_for(demos, tmp_path / "whole", "train.steps=6", "train.checkpoint_every=100"))
     spec = spec_for(demos, tmp_path / "cut", "train.steps=6", "train.checkpoint_every=100")
-    real_step, calls = loop.train_step, []
+    real_loss, calls = UniFSPolicy.loss, []
 
-    def interrupt_at_4(*args):
+    def sigterm_in_third_forward(self, *args, **kwargs):
         calls.append(1)
-        if len(calls) == 4:
-            raise KeyboardInterrupt
-        return real_step(*args)
+        if len(calls) == 3:
+            os.kill(os.getpid(), signal.SIGTERM)
+        return real_loss(self, *args, **kwargs)
 
-    monkeypatch.setattr(loop, "train_step", interrupt_at_4)
+    monkeypatch.setattr(UniFSPolicy, "loss", sigterm_in_third_forward)
     with pytest.raises(KeyboardInterrupt):
         train_run(spec)
-    assert torch.load(tmp_path / "cut" / CHECKPOINT, weights_only=False)["step"] == 3
-    monkeypatch.setattr(loop, "train_step", real_step)
+    stopped = torch.load(tmp_path / "cut" / CHECKPOINT, weights_only=False)
+    assert stopped["step"] == 3
+    monkeypatch.setattr(UniFSPolicy, "loss", real_loss)
     cut = train_run(spec_for(demos, tmp_path / "cut", "train.steps=6", "train.checkpoint_every=100"))
+    # the training time goes on from the checkpoint's: at least the stopped part plus the resumed steps
+    resumed_steps = sum(float(r["step_s"]) for r in log_rows(cut)[3:])
+    assert torch.load(cut / CHECKPOINT, weights_only=False)["train_seconds"] >= stopped["train_seconds"] + resumed_steps
     a, b = weights(whole), weights(cut)
     assert all(torch.equal(a[k], b[k]) for k in a), "resumed run diverged from the uninterrupted one"
     ema_a, ema_b = (torch.load(r / CHECKPOINT, weights_only=False)["ema"] for r in (whole, cut))
@@ -79,40 +89,59 @@ def test_interrupted_training_resumes_to_the_same_weights(demos, tmp_path, monke
 
 
 def test_snapshots_hold_the_ema_weights_and_evaluate_by_name(demos, tmp_path):
+    t0 = time.perf_counter()
     run_dir = train_run(spec_for(demos, tmp_path / "snap", "train.steps=4", "train.snapshot_every=2", "train.ema_decay=0.5"))
+    wall = time.perf_counter() - t0
     ckpt = torch.load(run_dir / CHECKPOINT, weights_only=False)
-    assert ckpt["train_seconds"] > 0 and set(ckpt["ema"]) == set(ckpt["model"])
+    # the training's own time: more than its steps took, less than the whole call
+    assert sum(float(r["step_s"]) for r in log_rows(run_dir)) <= ckpt["train_seconds"] <= wall
+    assert set(ckpt["ema"]) == set(ckpt["model"])
     assert any(not torch.equal(ckpt["ema"][k], ckpt["model"][k]) for k in ckpt["model"])
     snaps = sorted(p.name for p in (run_dir / "snapshots").glob("*.pt"))
     assert snaps == ["step_000002.pt", "step_000004.pt"]
-    last = torch.load(run_dir / "snapshots" / snaps[-1], weights_only=False)
+    first, last = (torch.load(run_dir / "snapshots" / name, weights_only=False) for name in snaps)
     assert last["step"] == 4 and all(torch.equal(last["ema"][k], ckpt["ema"][k]) for k in ckpt["ema"])
+    assert first["train_seconds"] < last["train_seconds"] <= ckpt["train_seconds"]  # each at its own step
     out = evaluate(load_spec(run_dir, ["eval.episodes=1", "eval.max_steps=8", "eval.weights=snapshots/step_000002.pt"]), run_dir)
     assert out.name.endswith("-step_000002")
     report = json.loads((out / "eval.json").read_text())
-    assert report["weights"]["step"] == 2 and report["weights"]["ema"] and report["weights"]["train_seconds"] > 0
+    assert report["weights"]["step"] == 2 and report["weights"]["ema"]
+    assert report["weights"]["train_seconds"] == first["train_seconds"]  # the snapshot's, for learning curves
     with pytest.raises(SpecError, match="eval.weights='snapshots/nope.pt' names no file"):
         evaluate(load_spec(run_dir, ["eval.weights=snapshots/nope.pt"]), run_dir)
 
 
-def test_sigterm_saves_a_checkpoint_and_the_run_resumes(demos, tmp_path):
-    run = tmp_path / "term"
-    cmd = [sys.executable, "-m", "unifs.train", "experiments/unifs.yaml", *MICRO, f"data.path={demos}", f"run.dir={run}",
+def logged_steps(run_dir: Path) -> int:
+    return len(log_rows(run_dir)) if (run_dir / "train_log.csv").is_file() else 0
+
+
+def test_sigterm_saves_a_checkpoint_and_the_run_resumes(demos, tmp_path, monkeypatch):
+    run_dir = tmp_path / "term"
+    cmd = [PYTHON, "-m", "unifs.train", UNIFS, *MICRO, f"data.path={demos}", f"run.dir={run_dir}",
            "train.steps=100000", "train.checkpoint_every=100000"]
-    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        deadline = time.monotonic() + 120
-        while not ((run / "train_log.csv").is_file() and len(log_rows(run)) >= 2) and time.monotonic() < deadline:
-            time.sleep(0.2)
-        proc.terminate()  # SIGTERM, as kill and Slurm send
-        _, err = proc.communicate(timeout=60)
-    finally:
-        proc.kill()
+    proc = start(cmd)
+    wait_for(lambda: logged_steps(run_dir) >= 2, "two logged steps", proc)
+    proc.terminate()  # SIGTERM, as kill and Slurm send
+    err = finish(proc, timeout=120).stderr
     assert proc.returncode == 130, err[-2000:]
-    step = torch.load(run / CHECKPOINT, weights_only=False)["step"]
+    step = torch.load(run_dir / CHECKPOINT, weights_only=False)["step"]
     assert 2 <= step < 100000 and f"checkpoint saved at step {step}" in err
-    with training_lock(run):  # the lock file stays, the process's flock went with it
+    with training_lock(run_dir):  # the lock file stays, the process's flock went with it
         pass
+    # the same run resumes from that step: one more step, then stopped again
+    real_step, calls = loop.train_step, []
+
+    def one_more(*args):
+        calls.append(1)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return real_step(*args)
+
+    monkeypatch.setattr(loop, "train_step", one_more)
+    with pytest.raises(KeyboardInterrupt):
+        loop.train(load_spec(run_dir), run_dir)
+    assert torch.load(run_dir / CHECKPOINT, weights_only=False)["step"] == step + 1
+    assert [int(r["step"]) for r in log_rows(run_dir)] == list(range(1, step + 2))
 
 
 def test_a_run_dir_in_training_is_refused_to_a_second_process(demos, tmp_path):
@@ -120,7 +149,7 @@ def test_a_run_dir_in_training_is_refused_to_a_second_process(demos, tmp_path):
     run_dir = claim_run_dir(spec)
     with training_lock(run_dir):
         code = f"from pathlib import Path\nfrom unifs.run_dirs import training_lock\nwith training_lock(Path({str(run_dir)!r})): pass"
-        proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
+        proc = run([PYTHON, "-c", code], timeout=120)
         assert proc.returncode != 0 and f"is being trained by another process (pid {os.getpid()})" in proc.stderr
     loop.train(spec, run_dir)  # released: trains
 
@@ -155,73 +184,100 @@ EVAL_KEYS = {"success_rate", "per_episode", "per_task", "latency_ms", "theoretic
              "seed", "versions", "git_commit", "exec_horizon", "components", "task", "training_hash", "eval_seconds"}
 
 
-def test_evaluation_writes_every_field_and_repeats_exactly(demos, tmp_path):
+def test_evaluation_writes_every_field_and_repeats_exactly_in_two_workers(demos, tmp_path):
+    """Then again in two worker processes (episodes 0, 2 and 1 apart): the same episodes, in order,
+    with the same results and the same hidden-state drift. The eval hash leaves eval.workers out."""
     run_dir = train_run(spec_for(demos, tmp_path / "ev", "train.steps=2"))
-    overrides = ["eval.episodes=2", "eval.max_steps=24", "eval.schedule=ratio_4x", "eval.exec_horizon=8"]
+    overrides = ["eval.episodes=3", "eval.max_steps=24", "eval.schedule=ratio_4x", "eval.exec_horizon=8"]
     first = evaluate(load_spec(run_dir, overrides + ["eval.videos=1"]), run_dir)
     videos = list((first / "videos").glob("*.mp4"))
     assert len(videos) == 1 and videos[0].stat().st_size > 1000 and "episode_000_" in videos[0].name
     report = json.loads((first / "eval.json").read_text())
-    assert EVAL_KEYS <= set(report) and report["episodes"] == 2
+    assert EVAL_KEYS <= set(report) and report["episodes"] == 3
     assert report["schedule"] == {"name": "ratio_4x", "intervals": [1, 1, 1, 2, 4]}
     assert set(report["versions"]) == {"torch", "robosuite", "mujoco"}
     assert {"mean", "min", "max", "p50", "p95", "by_pattern"} <= set(report["latency_ms"])
-    assert report["latency_ms"]["count"] == sum(e["prediction_steps"] for e in report["per_episode"]) == 6
+    assert report["latency_ms"]["count"] == sum(e["prediction_steps"] for e in report["per_episode"]) == 9
     assert set(report["latency_ms"]["by_pattern"]) == {"0+1+2+3+4", "0+1+2", "0+1+2+3"}  # t = 0, 1, 2
     assert report["theoretical_speedup"] > 1
-    assert [e["seed"] for e in report["per_episode"]] == [1000, 1001]
-    with __import__("numpy").load(first / "drift.npz") as d:
-        assert d["drift"].shape[:2] == (2, 2) and len(d["layers"]) == d["drift"].shape[2]
-    again = json.loads((evaluate(load_spec(run_dir, overrides + ["eval.label=again"]), run_dir) / "eval.json").read_text())
-    assert again["per_episode"] == report["per_episode"]
+    assert [e["seed"] for e in report["per_episode"]] == [1000, 1001, 1002]
+    with np.load(first / "drift.npz") as d:
+        assert d["drift"].shape[:2] == (3, 2) and len(d["layers"]) == d["drift"].shape[2]
+        drift = d["drift"]
+    again = evaluate(load_spec(run_dir, overrides + ["eval.label=again", "eval.workers=2"]), run_dir)
+    assert json.loads((again / "eval.json").read_text())["per_episode"] == report["per_episode"]
+    with np.load(again / "drift.npz") as d:
+        np.testing.assert_allclose(d["drift"], drift, rtol=1e-4, atol=1e-6)
+    with np.load(first / "trace.npz") as a, np.load(again / "trace.npz") as b:
+        np.testing.assert_allclose(b["chunks"], a["chunks"], rtol=1e-4, atol=1e-6)  # episode 0's actions
 
 
 def test_cli_train_then_evaluate(demos, tmp_path):
-    run = tmp_path / "cli"
-    cmd = [sys.executable, "-m", "unifs.train", "experiments/unifs.yaml", *MICRO, f"data.path={demos}", f"run.dir={run}",
-           "train.steps=2"]
-    proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+    run_dir = tmp_path / "cli"
+    cmd = [PYTHON, "-m", "unifs.train", UNIFS, *MICRO, f"data.path={demos}", f"run.dir={run_dir}", "train.steps=2"]
+    proc = run(cmd, timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]
-    proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)  # already trained: resumes at the end
+    proc = run(cmd, timeout=300)  # already trained: resumes at the end
     assert proc.returncode == 0 and "trained 2 steps" in proc.stdout
-    bad = subprocess.run([sys.executable, "-m", "unifs.evaluate", str(run), "task=stack", "eval.episodes=1"], cwd=ROOT,
-                         capture_output=True, text=True)
+    bad = run([PYTHON, "-m", "unifs.evaluate", str(run_dir), "task=stack", "eval.episodes=1"], timeout=120)
     assert bad.returncode == 2 and "not what was trained" in bad.stderr and "Traceback" not in bad.stderr
 
 
-def test_two_gloo_processes_match_one_process(demos, tmp_path):
-    common = ["experiments/unifs.yaml", *MICRO, f"data.path={demos}", "train.steps=2", "train.trajectories_per_batch=2"]
-    env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    one = subprocess.run([sys.executable, "-m", "unifs.train", *common, f"run.dir={tmp_path / 'one'}"],
-                         cwd=ROOT, capture_output=True, text=True, env=env)
-    assert one.returncode == 0, one.stderr[-2000:]
-    two = subprocess.run([sys.executable, "-m", "torch.distributed.run", "--nproc_per_node=2", "--master_port=29533",
-                          "-m", "unifs.train", *common, f"run.dir={tmp_path / 'two'}"],
-                         cwd=ROOT, capture_output=True, text=True, env=env)
-    assert two.returncode == 0, two.stderr[-3000:]
-    for a, b in zip(log_rows(tmp_path / "one"), log_rows(tmp_path / "two"), strict=True):
-        assert float(a["loss"]) == pytest.approx(float(b["loss"]), rel=1e-5, abs=1e-6)
+def torchrun(*args: str) -> list[str]:
+    """unifs.train in two gloo processes; --standalone rendezvous on a free port of its own."""
+    return [PYTHON, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node=2", "-m", "unifs.train", *args]
+
+
+def test_two_gloo_processes_match_one_process_also_across_sigterm_and_resume(demos, tmp_path):
+    """Two processes give one process's losses and weights. Stopped with SIGTERM (kill, Slurm) part
+    way, they save a checkpoint; the same command then resumes from it, and the run ends with the
+    weights of the uninterrupted one-process run."""
+    steps = 12
+    common = [*MICRO, f"data.path={demos}", f"train.steps={steps}", "train.checkpoint_every=1000"]
+    one = train_run(load_spec(UNIFS, [*common, f"run.dir={tmp_path / 'one'}"]))
+    two = tmp_path / "two"
+    cmd = torchrun(UNIFS, *common, f"run.dir={two}")
+    env = child_env(OMP_NUM_THREADS="1")
+    proc = start(cmd, env=env, merge=True)
+    wait_for(lambda: logged_steps(two) >= 2, "two logged steps", proc)
+    proc.terminate()  # torchrun passes SIGTERM on to both processes
+    stopped = finish(proc, timeout=180).stdout
+    saved = re.findall(r"checkpoint saved at step (\d+)", stopped)
+    assert len(saved) == 1 and 2 <= int(saved[0]) < steps, stopped[-3000:]
+    assert torch.load(two / CHECKPOINT, weights_only=False)["step"] == int(saved[0])
+    resumed = run(cmd, env=env, timeout=600)
+    assert resumed.returncode == 0, resumed.stderr[-3000:]
+    assert [r["step"] for r in log_rows(two)] == [str(s) for s in range(1, steps + 1)]
+    for a, b in zip(log_rows(one), log_rows(two), strict=True):
+        assert float(a["loss"]) == pytest.approx(float(b["loss"]), rel=1e-5, abs=1e-6), a["step"]
+    a, b = (torch.load(r / CHECKPOINT, weights_only=False) for r in (one, two))
+    assert a["step"] == b["step"] == steps
+    for part in ("model", "ema"):  # float sums in another order: 1e-5 apart; one step moves weights by ~lr = 3e-4
+        for k in a[part]:
+            torch.testing.assert_close(b[part][k], a[part][k], rtol=0, atol=1e-4, msg=f"{part} {k}")
 
 
 def test_a_nan_on_one_process_stops_every_process(demos, tmp_path):
     """One rank's NaN (demo 1's actions are NaN; the sampler's seed gives it to one rank at the first
-    step it is drawn) stops both ranks at the same step, instead of leaving the other in the all-reduce."""
+    step it is drawn) stops both ranks at the same step, instead of leaving the other in the all-reduce;
+    the run exits 1, a failed run's status (docs/training.md), and so does torchrun."""
     import h5py
     import shutil
 
     bad = shutil.copy(demos, tmp_path / "nan_demo.hdf5")
     with h5py.File(bad, "r+") as f:
         f["data/demo_1/actions"][...] = float("nan")
-    cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node=2", "--master_port=29534", "-m", "unifs.train",
-           "experiments/unifs.yaml", *MICRO, f"data.path={bad}", "train.steps=6", "train.trajectories_per_batch=2",
-           f"run.dir={tmp_path / 'run'}"]
-    proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, env={**os.environ, "OMP_NUM_THREADS": "1"},
-                          timeout=300)
-    assert proc.returncode != 0
+    cmd = torchrun(UNIFS, *MICRO, f"data.path={bad}", "train.steps=6", "train.trajectories_per_batch=2",
+                   f"run.dir={tmp_path / 'run'}")
+    proc = run(cmd, env=child_env(OMP_NUM_THREADS="1"), timeout=300)
+    assert proc.returncode == 1, proc.stderr[-3000:]
     stops = re.findall(r"error: loss is nan at step (\d+) \(mean over 2 processes; this one's: ([^)]+)\)", proc.stderr)
     assert len(stops) == 2, proc.stderr[-3000:]
     assert stops[0][0] == stops[1][0]  # the same step on both ranks
     assert sorted(own == "nan" for _, own in stops) == [False, True]  # one rank stopped on the other's NaN
+    # the first rank to exit, as torchrun reports it (it then stops the other): 1, as a failed run exits
+    root_cause = re.search(r"Root Cause \(first observed failure\):.*?exitcode\s*:\s*(-?\d+)", proc.stderr, re.S)
+    assert root_cause and root_cause.group(1) == "1", proc.stderr[-3000:]
 
 
 def test_action_fit_measures_correlation_and_shrinkage(demos, tmp_path):

@@ -43,6 +43,15 @@ def mean_across(world: World, value: torch.Tensor) -> torch.Tensor:
     return value
 
 
+def any_across(world: World, flag: bool) -> bool:
+    """True on every process when `flag` is true on any."""
+    if world.size == 1:
+        return flag
+    value = torch.tensor([float(flag)], device=world.device)
+    dist.all_reduce(value, op=dist.ReduceOp.MAX)
+    return bool(value.item())
+
+
 def barrier(world: World) -> None:
     if world.size > 1:
         dist.barrier()

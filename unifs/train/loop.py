@@ -14,10 +14,10 @@ from unifs.atomic import atomic_write_json
 from unifs.config import Spec
 from unifs.errors import RunFailed
 from unifs.run_dirs import CHECKPOINT, TRAIN_LOG, TRAINED, snapshot_path, training_lock
-from unifs.signals import sigterm_interrupts
+from unifs.signals import StopRequest, sigterm_interrupts
 from unifs.train.batches import TrainingData
 from unifs.train.checkpoint import load_checkpoint, restore_rng_states, save_checkpoint, seed_everything
-from unifs.train.distributed import World, barrier, init_world, mean_across
+from unifs.train.distributed import World, any_across, barrier, init_world, mean_across
 from unifs.train.ema import WeightAverage
 from unifs.train.log import TrainLog
 from unifs.train.lr import lr_factor
@@ -49,7 +49,8 @@ def build_optimizer(policy: nn.Module, spec: Spec) -> tuple[torch.optim.Optimize
 
 def train(spec: Spec, run_dir: Path, world: World | None = None) -> int:
     """Train until spec.train.steps, resuming from run_dir/checkpoint.pt if present. Returns the final step.
-    Ctrl-C and SIGTERM save a checkpoint, then raise KeyboardInterrupt."""
+    Ctrl-C and SIGTERM save a checkpoint, then raise KeyboardInterrupt; during the steps they take
+    effect after the running step (on every process at the same step)."""
     world = world or init_world(spec.train.device)
     if not world.is_main:
         return train_unlocked(spec, run_dir, world)
@@ -90,27 +91,31 @@ def train_unlocked(spec: Spec, run_dir: Path, world: World) -> int:
 
     bar = tqdm(total=spec.train.steps, initial=step, desc=f"train {run_dir.name}", disable=not world.is_main, dynamic_ncols=True)
     try:
-        while step < spec.train.steps:
-            t0 = time.perf_counter()
-            loss, levels = train_step(module, opt, sched, data, spec, world)
-            step += 1
-            if ema:
-                ema.update(policy, step)
-            dt = time.perf_counter() - t0
-            bar.update(1)
-            bar.set_postfix(loss=f"{loss:.4f}")
-            if log and (step % spec.train.log_every == 0 or step == spec.train.steps):
-                log.write({"step": step, "loss": loss, **levels, "lr": sched.get_last_lr()[0],
-                           "step_s": dt, "samples_per_s": data.global_batch_size / dt})
-            if spec.train.snapshot_every and (step % spec.train.snapshot_every == 0 or step == spec.train.steps):
-                snapshot()
-            if step % spec.train.checkpoint_every == 0 or step == spec.train.steps:
-                save()
-                barrier(world)
+        with StopRequest() as stop:  # Ctrl-C and SIGTERM stop the loop between two steps
+            while step < spec.train.steps:
+                if any_across(world, stop.asked):  # every process stops at the same step
+                    raise KeyboardInterrupt("stop asked")
+                t0 = time.perf_counter()
+                loss, levels = train_step(module, opt, sched, data, spec, world)
+                step += 1
+                if ema:
+                    ema.update(policy, step)
+                dt = time.perf_counter() - t0
+                bar.update(1)
+                bar.set_postfix(loss=f"{loss:.4f}")
+                if log and (step % spec.train.log_every == 0 or step == spec.train.steps):
+                    log.write({"step": step, "loss": loss, **levels, "lr": sched.get_last_lr()[0],
+                               "step_s": dt, "samples_per_s": data.global_batch_size / dt})
+                if spec.train.snapshot_every and (step % spec.train.snapshot_every == 0 or step == spec.train.steps):
+                    snapshot()
+                if step % spec.train.checkpoint_every == 0 or step == spec.train.steps:
+                    save()
+                    barrier(world)
     except KeyboardInterrupt:
         save()
-        bar.write(f"interrupted: checkpoint saved at step {step} in {run_dir}; run the same command to resume",
-                  file=sys.stderr)
+        if world.is_main:  # the one that saved
+            bar.write(f"interrupted: checkpoint saved at step {step} in {run_dir}; run the same command to resume",
+                      file=sys.stderr)
         raise
     finally:
         bar.close()
