@@ -1,6 +1,8 @@
 """Evaluation pieces that need no simulator: drift, latency statistics, labels."""
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import torch
@@ -8,7 +10,12 @@ import torch
 from unifs.config import load_spec
 from unifs.evaluate.drift import DriftRecorder, cosine_drift
 from unifs.evaluate.latency import latency_summary, pattern_name
+from unifs.evaluate.closed_loop import ClosedLoopEpisode
+from unifs.evaluate.outputs import eval_report
 from unifs.evaluate.runner import eval_label
+
+ROOT = Path(__file__).resolve().parents[1]
+UNIFS = ROOT / "experiments" / "unifs.yaml"
 
 
 def test_cosine_drift_is_one_minus_cos_averaged_over_tokens():
@@ -38,9 +45,25 @@ def test_latency_summary_overall_and_per_pattern():
 
 
 def test_eval_labels():
-    assert eval_label(load_spec("experiments/unifs.yaml")) == "train-h4"  # Lift predicts every 4 steps
-    assert eval_label(load_spec("experiments/unifs.yaml", ["task=stack"])) == "train-h8"
-    assert eval_label(load_spec("experiments/unifs.yaml", ["eval.schedule=ratio_32x", "eval.exec_horizon=4"])) == "ratio_32x-h4"
-    assert eval_label(load_spec("experiments/baseline.yaml")) == "full-h4"
-    assert eval_label(load_spec("experiments/unifs.yaml", ["eval.intervals=[1,1,1,2,2]"])) == "n1-1-1-2-2-h4"
-    assert eval_label(load_spec("experiments/unifs.yaml", ["eval.weights=snapshots/step_000500.pt"])) == "train-h4-step_000500"
+    assert eval_label(load_spec(UNIFS)) == "train-h4"  # Lift predicts every 4 steps
+    assert eval_label(load_spec(UNIFS, ["task=stack"])) == "train-h8"
+    assert eval_label(load_spec(UNIFS, ["eval.schedule=ratio_32x", "eval.exec_horizon=4"])) == "ratio_32x-h4"
+    assert eval_label(load_spec(ROOT / "experiments/baseline.yaml")) == "full-h4"
+    assert eval_label(load_spec(UNIFS, ["eval.intervals=[1,1,1,2,2]"])) == "n1-1-1-2-2-h4"
+    assert eval_label(load_spec(UNIFS, ["eval.weights=snapshots/step_000500.pt"])) == "train-h4-step_000500"
+
+
+def test_multi_task_report_gives_each_task_its_rate_and_their_mean():
+    """Tasks with unequal episode counts: the mean over tasks (LIBERO's headline number) is not the
+    rate over episodes. Tasks in first-episode order; a robosuite task's episodes carry no task."""
+    outcomes = [("soup", True), ("cheese", False), ("soup", False), ("cheese", False), ("soup", True)]
+    episodes = [ClosedLoopEpisode(index=i, seed=1000 + i, task=task, init_state=i // 2, success=ok, length=8)
+                for i, (task, ok) in enumerate(outcomes)]
+    report = eval_report(episodes, {"task": "libero_object"})
+    assert report["per_task"] == {"soup": {"success_rate": 2 / 3, "episodes": 3},
+                                  "cheese": {"success_rate": 0.0, "episodes": 2}}
+    assert report["mean_task_success_rate"] == pytest.approx(1 / 3)
+    assert report["success_rate"] == pytest.approx(2 / 5)
+    assert [e["task"] for e in report["per_episode"]] == [t for t, _ in outcomes]
+    lift = eval_report([ClosedLoopEpisode(index=0, seed=1000, success=True)], {"task": "lift"})
+    assert lift["per_task"] == {"lift": {"success_rate": 1.0, "episodes": 1}} and lift["mean_task_success_rate"] == 1.0

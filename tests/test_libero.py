@@ -3,19 +3,21 @@ HDF5 layout, untrained evaluation from a spec (LIBERO and Lift)."""
 from __future__ import annotations
 
 import json
+import textwrap
 from pathlib import Path
 
 import h5py
 import numpy as np
 import pytest
 
+from proc_helpers import PYTHON, child_env, run
 from test_data import write_libero
 from unifs.collect import ensure_dataset
 from unifs.config import load_spec
 from unifs.config.task_schema import TaskConfig
 from unifs.data import DemoDataset
-from unifs.envs.libero_protocol import INIT_STATES_PER_TASK, TASKS_PER_SUITE, episode_slot, episodes_by_task
-from unifs.envs.libero_setup import libero_paths, prepare_libero
+from unifs.envs.libero_protocol import INIT_STATES_PER_TASK, NOOP_ACTION, TASKS_PER_SUITE, episode_slot, episodes_by_task
+from unifs.envs.libero_setup import libero_paths, libero_root, prepare_libero
 from unifs.errors import SpecError
 from unifs.evaluate.__main__ import main as evaluate_main
 from unifs.evaluate.runner import evaluate
@@ -23,9 +25,20 @@ from unifs.run_dirs import claim_run_dir
 from unifs.train import loop
 
 ROOT = Path(__file__).resolve().parents[1]
+UNIFS = ROOT / "experiments/unifs.yaml"
 SUITES = {"libero_spatial": 220, "libero_object": 280, "libero_goal": 300, "libero_10": 520}
 MICRO = ["model=micro", "data.samples_per_traj=8", "train.trajectories_per_batch=2", "train.warmup_steps=1",
          "train.log_every=1", "train.device=cpu"]
+
+
+@pytest.fixture(scope="module", autouse=True)
+def libero_config(tmp_path_factory):
+    """LIBERO's config file under a temporary directory, not ~/.cache (prepare_libero writes it where
+    LIBERO_CONFIG_PATH points, for this process and the evaluation workers it starts); afterwards
+    LIBERO_CONFIG_PATH is as it was."""
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("LIBERO_CONFIG_PATH", str(tmp_path_factory.mktemp("libero_config")))
+        yield
 
 
 @pytest.fixture(scope="module")
@@ -56,6 +69,32 @@ def test_env_resets_to_fixed_initial_states_and_steps(env):
         env.reset(seed=0, init_state=50)
 
 
+def test_the_first_observation_is_the_scene_ten_no_op_steps_on(env):
+    """The protocol's 10 uncounted no-op steps after the fixed initial state let the objects settle.
+    The first observation is that scene, image and state: not the initial state itself, whose
+    objects are still moving, and neither 9 nor 11 steps on."""
+    first = env.reset(seed=0, init_state=0)
+    sim = env.sim
+
+    def physics() -> np.ndarray:  # positions and velocities (not the clock)
+        return np.concatenate([sim.data.qpos, sim.data.qvel])
+
+    settled, speed = physics(), np.abs(sim.data.qvel).max()
+    env.reseed(0)
+    env.wrapper.reset()
+    env.wrapper.set_init_state(env.init_states[0])
+    scenes, images = [physics()], [env.render("agentview")]
+    for _ in range(11):
+        env.raw.step(NOOP_ACTION)
+        scenes.append(physics())
+        images.append(env.render("agentview"))
+    np.testing.assert_array_equal(images[10], first["agentview"])
+    np.testing.assert_allclose(scenes[10], settled, rtol=0, atol=1e-9)
+    assert min(np.abs(scenes[k] - settled).max() for k in (0, 9, 11)) > 1e-4
+    assert np.abs(images[0].astype(int) - first["agentview"]).mean() > 1.0  # the unsettled scene looks different
+    assert np.abs(scenes[1][len(sim.data.qpos):]).max() > 0.1 > 0.01 > speed  # moving at first, at rest by then
+
+
 def test_env_images_match_what_the_reader_gives_for_libero_files(env, tmp_path):
     """LIBERO stores renders as MuJoCo makes them; env and reader both turn them 180 degrees."""
     obs = env.reset(seed=0, init_state=2)
@@ -80,7 +119,7 @@ def test_episode_indexing_covers_every_task_and_initial_state_once():
 
 def test_suite_specs_follow_the_protocol():
     for name, steps in SUITES.items():
-        spec = load_spec(ROOT / "experiments/unifs.yaml", [f"task={name}"])
+        spec = load_spec(UNIFS, [f"task={name}"])
         assert (spec.task.name, spec.task.horizon, spec.task.camera_size) == (name, steps, 128)
         assert spec.eval.episodes == 500 and spec.data.path.startswith(f"data/libero/{name}/")
 
@@ -94,7 +133,37 @@ def test_paper_specs_load_with_the_paper_settings():
         assert spec.schedule.intervals == [1, 2, 4, 8, 16]
 
 
+WATCH_LIBERO_IMPORT = textwrap.dedent("""
+    import json, os, sys
+    from pathlib import Path
+
+    seen = {}
+
+    class Watch:  # records what LIBERO_CONFIG_PATH holds at the moment libero.libero is imported
+        def find_spec(self, name, path=None, target=None):
+            if name == "libero.libero" and not seen:
+                where = os.environ.get("LIBERO_CONFIG_PATH")
+                config = Path(where, "config.yaml") if where else None
+                seen.update(path=where, text=config.read_text() if config and config.is_file() else None)
+            return None
+
+    sys.meta_path.insert(0, Watch())
+    from unifs.envs.libero_env import load_suite
+
+    load_suite("libero_spatial")
+    print(json.dumps(seen))
+""")
+
+
 def test_config_is_written_before_libero_is_imported(tmp_path, monkeypatch):
+    """`import libero.libero` reads LIBERO_CONFIG_PATH/config.yaml, writing a default of its own
+    where there is none. In a fresh process that loads a suite, unifs's file is there first."""
+    config = tmp_path / "fresh"
+    proc = run([PYTHON, "-c", WATCH_LIBERO_IMPORT], env=child_env(LIBERO_CONFIG_PATH=str(config)), timeout=300)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    seen = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert seen["path"] == str(config) and seen["text"] is not None, seen
+    assert __import__("yaml").safe_load(seen["text"]) == libero_paths(libero_root())
     monkeypatch.setenv("LIBERO_CONFIG_PATH", str(tmp_path / "cfg"))
     path = prepare_libero()
     written = __import__("yaml").safe_load(path.read_text())
@@ -105,7 +174,7 @@ def test_config_is_written_before_libero_is_imported(tmp_path, monkeypatch):
 
 
 def test_no_demo_file_and_no_expert_is_a_clear_error(tmp_path):
-    spec = load_spec(ROOT / "experiments/unifs.yaml", ["task=libero_goal", f"data.path={tmp_path}/missing.hdf5"])
+    spec = load_spec(UNIFS, ["task=libero_goal", f"data.path={tmp_path}/missing.hdf5"])
     with pytest.raises(SpecError, match="no scripted expert.*set data.path"):
         ensure_dataset(spec)
 
@@ -113,25 +182,26 @@ def test_no_demo_file_and_no_expert_is_a_clear_error(tmp_path):
 def test_training_on_a_libero_file(tmp_path):
     path = tmp_path / "libero.hdf5"
     write_libero(path, [20, 9, 14])
-    spec = load_spec(ROOT / "experiments/unifs.yaml", ["task=libero_spatial", *MICRO, f"data.path={path}",
+    spec = load_spec(UNIFS, ["task=libero_spatial", *MICRO, f"data.path={path}",
                                                        "task.camera_size=16", "train.steps=2", f"run.dir={tmp_path / 'run'}"])
     run_dir = claim_run_dir(spec)
     loop.train(spec, run_dir)
     assert (run_dir / "checkpoint.pt").is_file() and (run_dir / "normalization.json").is_file()
 
 
-def test_untrained_evaluation_of_a_libero_suite_writes_eval_json(tmp_path):
-    spec = load_spec(ROOT / "experiments/unifs.yaml", ["task=libero_object", "model=micro", "task.camera_size=32",
-                                                       "eval.episodes=1", "eval.max_steps=8", "eval.untrained=true",
-                                                       "train.device=cpu"])
+def test_untrained_evaluation_of_two_libero_tasks_writes_eval_json(tmp_path):
+    """Two episodes: tasks 0 and 1 of the suite, each in a worker process of its own, one result per task."""
+    spec = load_spec(UNIFS, ["task=libero_object", "model=micro", "task.camera_size=32", "eval.episodes=2",
+                             "eval.workers=2", "eval.max_steps=8", "eval.untrained=true", "train.device=cpu"])
     out = evaluate(spec, tmp_path)
     report = json.loads((out / "eval.json").read_text())
     assert out == tmp_path / "eval" / "train-h8-untrained"
     assert report["untrained"] and report["weights"]["normalizer"] == "identity"
-    assert report["task"] == "libero_object" and report["episodes"] == 1 and report["max_steps"] == 8
-    assert report["per_episode"] == [{"episode": 0, "seed": 1000, "success": False, "length": 8, "prediction_steps": 1,
-                                      "task": "pick_up_the_alphabet_soup_and_place_it_in_the_basket", "init_state": 0}]
-    assert report["per_task"] == {"pick_up_the_alphabet_soup_and_place_it_in_the_basket": {"success_rate": 0.0, "episodes": 1}}
+    assert report["task"] == "libero_object" and report["episodes"] == 2 and report["max_steps"] == 8
+    tasks = ["pick_up_the_alphabet_soup_and_place_it_in_the_basket", "pick_up_the_cream_cheese_and_place_it_in_the_basket"]
+    assert report["per_episode"] == [{"episode": i, "seed": 1000 + i, "success": False, "length": 8, "prediction_steps": 1,
+                                      "task": task, "init_state": 0} for i, task in enumerate(tasks)]
+    assert report["per_task"] == {task: {"success_rate": 0.0, "episodes": 1} for task in tasks}
     assert report["mean_task_success_rate"] == report["success_rate"] == 0.0
     assert {"rpent-libero", "bddl", "mujoco", "robosuite"} <= set(report["versions"]) and report["seed"] == 1000
     assert report["protocol"]["wait_steps"] == 10 and report["protocol"]["image_turn_degrees"] == 180
@@ -140,7 +210,7 @@ def test_untrained_evaluation_of_a_libero_suite_writes_eval_json(tmp_path):
 
 
 def test_evaluate_cli_takes_a_spec_for_an_untrained_lift_policy(tmp_path, capsys):
-    code = evaluate_main(["experiments/unifs.yaml", "model=micro", "task.camera_size=16", "eval.episodes=1",
+    code = evaluate_main([str(UNIFS), "model=micro", "task.camera_size=16", "eval.episodes=1",
                           "eval.max_steps=16", f"run.dir={tmp_path}", "train.device=cpu"])
     (written,) = (tmp_path / "eval").glob("*-untrained/eval.json")
     report = json.loads(written.read_text())
