@@ -3,16 +3,14 @@ from __future__ import annotations
 
 import csv
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
 from analysis import learning_curve
 from analysis.io import InputError
+from proc_helpers import PYTHON, run
 
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def write_eval(run: Path, label: str, weights: str, step: int, seconds: float | None, successes: list[bool]) -> None:
@@ -39,23 +37,22 @@ def test_points_per_snapshot_with_binomial_errors(tmp_path):
 
 
 def test_command_writes_the_plot_and_csv(tmp_path):
-    run = tmp_path / "run-b"
-    write_eval(run, "train-h4-step_000100", "snapshots/step_000100.pt", 100, 60.0, [False, True])
-    proc = subprocess.run([sys.executable, "-m", "analysis.learning_curve", str(run)], cwd=ROOT, capture_output=True, text=True)
+    run_dir = tmp_path / "run-b"
+    write_eval(run_dir, "train-h4-step_000100", "snapshots/step_000100.pt", 100, 60.0, [False, True])
+    proc = run([PYTHON, "-m", "analysis.learning_curve", str(run_dir)], timeout=120)
     assert proc.returncode == 0, proc.stderr
-    assert (run / "learning_curve.png").stat().st_size > 1000
-    rows = list(csv.DictReader(open(run / "learning_curve.csv")))
+    assert (run_dir / "learning_curve.png").stat().st_size > 1000
+    rows = list(csv.DictReader(open(run_dir / "learning_curve.csv")))
     assert rows == [{"run": "run-b", "setting": "train-h4", "weights": "snapshots/step_000100.pt", "step": "100",
                      "train_minutes": "1.00", "episodes": "2", "successes": "1", "success_rate": "0.5", "success_se": "0.3536"}]
 
 
 def test_runs_without_timed_evaluations_are_refused(tmp_path):
-    run = tmp_path / "run-c"
-    write_eval(run, "old", "checkpoint.pt", 10, None, [True])
+    run_dir = tmp_path / "run-c"
+    write_eval(run_dir, "old", "checkpoint.pt", 10, None, [True])
     with pytest.raises(InputError, match="unifs.evaluate.snapshots"):
-        learning_curve.points([run])
-    proc = subprocess.run([sys.executable, "-m", "analysis.learning_curve", str(tmp_path / "nope")], cwd=ROOT,
-                          capture_output=True, text=True)
+        learning_curve.points([run_dir])
+    proc = run([PYTHON, "-m", "analysis.learning_curve", str(tmp_path / "nope")], timeout=120)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
 
 

@@ -2,9 +2,7 @@
 from __future__ import annotations
 
 import json
-import os
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -12,8 +10,8 @@ import pytest
 
 from analysis import cosine_dynamics, timing
 from analysis.io import InputError, load_drift, load_latency
+from proc_helpers import PYTHON, child_env, run
 
-ROOT = Path(__file__).resolve().parents[1]
 LAYERS = ["vision.0", "llm.0", "llm.1"]
 NAN = np.nan
 # 2 episodes, up to 4 transitions, 3 layers; episode 1 has one transition, the rest is padding.
@@ -161,9 +159,7 @@ def test_timing_marks_and_figure(tmp_path: Path) -> None:
 
 
 def run_cli(*args: str) -> subprocess.CompletedProcess:
-    env = {**os.environ, "RERUN_TELEMETRY": "0"}
-    return subprocess.run([sys.executable, "-m", *args], cwd=ROOT, env=env, capture_output=True, text=True,
-                          timeout=60)
+    return run([PYTHON, "-m", *args], env=child_env(RERUN_TELEMETRY="0"), timeout=120)
 
 
 def test_missing_files_exit_2_naming_the_producer(tmp_path: Path) -> None:

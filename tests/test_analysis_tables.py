@@ -3,8 +3,6 @@ from __future__ import annotations
 
 import json
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -12,9 +10,9 @@ import pytest
 from analysis import ablation_table, freq_ratio, paired
 from analysis.io import InputError, load_results
 from analysis.seed_stats import Estimate, seed_key
+from proc_helpers import PYTHON, run
 from unifs.results_schema import REQUIRED_COLUMNS
 
-ROOT = Path(__file__).resolve().parents[1]
 MARKS = {"baseline": (False, False, False), "+FSA": (True, False, False), "UniFS": (True, True, True)}
 
 
@@ -221,8 +219,7 @@ def test_missing_results_exit_2_naming_the_sweep(tmp_path: Path) -> None:
     sweep = tmp_path / "sweeps_out" / "ablation"
     sweep.mkdir(parents=True)
     for module in ("analysis.ablation_table", "analysis.freq_ratio"):
-        p = subprocess.run([sys.executable, "-m", module, str(sweep)], cwd=ROOT, capture_output=True, text=True,
-                           timeout=60)
+        p = run([PYTHON, "-m", module, str(sweep)], timeout=120)
         assert p.returncode == 2 and "Traceback" not in p.stderr
         assert p.stderr.strip() == (f"error: {sweep} has no results.csv; it is written by `make sweep NAME=ablation` "
                                     "(`python -m unifs.sweep sweeps/ablation.yaml`)")
