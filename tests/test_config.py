@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import dataclasses
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -38,15 +39,23 @@ def exp(tmp_path: Path) -> Path:
 # -- composition ------------------------------------------------------------------------------
 
 def test_defaults_merge_in_order_then_own_keys_on_top(exp):
+    write(exp / "train" / "wide_lr.yaml", {"train": {"lr": 0.2}, "model": {"llm": {"hidden_size": 256},
+                                                                        "latents": ["llm.0", "llm.3"]}})
     spec_file = write(exp / "e.yaml", {
-        "defaults": [{"model": "tiny"}, {"model": "wide"}, {"train": "short"}],
+        "defaults": [{"model": "tiny"}, {"train": "wide_lr"}],
         "train": {"lr": 0.5},
     })
     spec = load_spec(spec_file)
-    assert spec.model.llm.hidden_size == 256  # wide merged after tiny
-    assert spec.model.llm.num_layers == 4  # deep merge kept tiny's other keys
+    assert spec.model.llm.hidden_size == 256  # the later entry merged after tiny
+    assert spec.model.llm.intermediate_size == 256 and spec.model.llm_image_pool == 2  # deep merge kept tiny's other keys
     assert spec.model.latents == ["llm.0", "llm.3"]  # lists replace
-    assert spec.train.steps == 10 and spec.train.lr == 0.5  # own keys on top
+    assert spec.train.lr == 0.5  # own keys on top
+
+
+def test_a_group_listed_twice_in_defaults_is_refused_naming_it(exp):
+    spec_file = write(exp / "e.yaml", {"defaults": [{"model": "tiny"}, {"model": "wide"}]})
+    with pytest.raises(SpecError, match=r"e\.yaml: defaults lists group 'model' twice \('tiny' and 'wide'\)"):
+        load_spec(spec_file)
 
 
 def test_group_override_switches_and_adds_entries(exp):
@@ -111,6 +120,54 @@ def test_eval_schedule_name_fills_intervals_and_explicit_intervals_win():
 
 def test_overriding_schedule_intervals_relabels_it():
     assert load_spec(UNIFS, ["schedule.intervals=[1,2,4,8,32]"]).schedule.name == "custom"
+
+
+def test_overrides_apply_left_to_right_group_switches_included():
+    later_switch = load_spec(UNIFS, ["schedule.intervals=[1,1,1,1,2]", "schedule=ratio_4x"]).schedule
+    assert (later_switch.name, later_switch.intervals) == ("ratio_4x", [1, 1, 1, 2, 4])
+    later_key = load_spec(UNIFS, ["schedule=ratio_4x", "schedule.intervals=[1,1,1,1,2]"]).schedule
+    assert (later_key.name, later_key.intervals) == ("custom", [1, 1, 1, 1, 2])
+    assert load_spec(UNIFS, ["model.llm.hidden_size=64", "model=micro"]).model.llm.hidden_size == 32
+    assert load_spec(UNIFS, ["model=micro", "model.llm.hidden_size=64"]).model.llm.hidden_size == 64
+    assert load_spec(UNIFS, ["schedule=ratio_4x", "schedule=ratio_8x"]).schedule.intervals == [1, 1, 2, 4, 8]
+
+
+def test_a_switch_keeps_the_spec_files_own_keys_on_top(exp):
+    write(exp / "schedule" / "slow.yaml", {"schedule": {"name": "slow", "intervals": [1, 1, 1, 1, 4]}, "train": {"lr": 0.1}})
+    spec_file = write(exp / "e.yaml", {"defaults": [{"model": "tiny"}], "train": {"lr": 0.5}})
+    assert load_spec(spec_file, ["train.lr=0.2", "schedule=slow"]).train.lr == 0.1  # the later switch wins
+    listed = write(exp / "l.yaml", {"defaults": [{"model": "tiny"}, {"schedule": "slow"}], "train": {"lr": 0.5}})
+    assert load_spec(listed, ["schedule=slow"]).train.lr == 0.5  # switched in place: the file's key stays
+
+
+@pytest.mark.parametrize("choice", ["../model/micro", "sub/ratio_4x", "..", ".hidden", "/etc/passwd"])
+def test_a_choice_must_name_a_file_inside_its_group(choice, exp):
+    with pytest.raises(SpecError, match=rf"override schedule={re.escape(choice)}: choice .* of group 'schedule' "
+                                        r"must name a file inside schedule/, not a path; choices are: .*ratio_16x"):
+        load_spec(UNIFS, [f"schedule={choice}"])
+    with pytest.raises(SpecError, match=r"e\.yaml: defaults: choice .* must name a file inside model/"):
+        load_spec(write(exp / "e.yaml", {"defaults": [{"model": choice}]}))
+
+
+def test_a_section_given_as_a_mapping_merges_into_it():
+    spec, prov, _ = load_with_provenance(UNIFS, ["train={steps: 5, lr: 0.01}"])
+    assert (spec.train.steps, spec.train.lr) == (5, 0.01)
+    assert spec.train.snapshot_every == 1000  # set by experiments/unifs.yaml: kept, not dropped
+    assert spec.model.llm.hidden_size == 128 and prov.source_of(("train", "steps")) == "override train={steps: 5, lr: 0.01}"
+    sched = load_spec(UNIFS, ["schedule={intervals: [1, 1, 2, 2, 4]}"]).schedule
+    assert (sched.name, sched.intervals) == ("custom", [1, 1, 2, 2, 4])  # no stale ratio_16x label
+    assert load_spec(UNIFS, ["model={llm: {hidden_size: 64}}"]).model.llm.intermediate_size == 256  # deep, as files merge
+    with pytest.raises(SpecError, match=r"unknown key 'train.setps'; did you mean 'train.steps'"):
+        load_spec(UNIFS, ["train={setps: 5}"])
+    with pytest.raises(SpecError, match=r"already sets 'train.snapshot_every'"):
+        load_spec(UNIFS, ["+train={snapshot_every: 5}"])
+
+
+def test_a_run_directory_is_where_it_lies_now(tmp_path):
+    spec = load_spec(UNIFS, ["run.dir=runs/old-name"])
+    write(tmp_path / "moved" / "config.yaml", dump_spec(spec))
+    assert load_spec(tmp_path / "moved").run.dir == str(tmp_path / "moved")
+    assert load_spec(tmp_path / "moved", ["run.dir=elsewhere"]).run.dir == "elsewhere"
 
 
 # -- error paths ------------------------------------------------------------------------------
@@ -192,6 +249,7 @@ def test_bad_files_and_choices(exp):
     (["trainn.steps=5"], 2, "", "did you mean 'train'"),
     (["schedule.intervals=[1,3,4,8,16]"], 2, "", "not nested"),
     (["--explain", "train.steps=5"], 0, "set by: override train.steps=5", ""),
+    (["schedule=../model/micro"], 2, "", "must name a file inside schedule/, not a path"),
 ])
 def test_cli(args, rc, out, err):
     proc = subprocess.run([sys.executable, "-m", "unifs.config", str(UNIFS), *args],
@@ -230,7 +288,7 @@ def test_resolved_spec_round_trips_with_same_hash(tmp_path):
     run = tmp_path / "run"
     write(run / "config.yaml", dump_spec(spec))
     again = load_spec(run)
-    assert again == dataclasses.replace(spec, run=dataclasses.replace(spec.run, name=spec.run.name))
+    assert again == dataclasses.replace(spec, run=dataclasses.replace(spec.run, name=spec.run.name, dir=str(run)))
     assert training_hash(again) == training_hash(spec)
     assert load_spec(run, ["eval.schedule=ratio_8x"]).eval.intervals == [1, 1, 2, 4, 8]
 

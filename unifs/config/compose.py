@@ -108,9 +108,20 @@ def available_groups(spec_dir: Path) -> list[str]:
     return sorted({p.name for d in group_dirs(spec_dir) for p in d.iterdir() if p.is_dir() and any(p.glob("*.yaml"))})
 
 
+def is_plain_name(text: str) -> bool:
+    """A file name without a directory part: what a group or a choice must be."""
+    return bool(text) and "/" not in text and "\\" not in text and not text.startswith(".")
+
+
 def group_file(group: str, choice: Any, spec_dir: Path, where: str) -> Path:
     if not isinstance(choice, str) or not choice:
         raise SpecError(f"{where}: choice for group '{group}' must be a name, got {choice!r}")
+    if not is_plain_name(group):
+        raise SpecError(f"{where}: group {group!r} must be the name of a folder beside the spec, not a path; "
+                        f"groups are: {', '.join(available_groups(spec_dir))}")
+    if not is_plain_name(choice):
+        raise SpecError(f"{where}: choice {choice!r} of group '{group}' must name a file inside {group}/, not a path; "
+                        f"choices are: {', '.join(available_choices(group, spec_dir))}")
     for d in group_dirs(spec_dir):
         path = d / group / f"{choice}.yaml"
         if path.is_file():
@@ -126,11 +137,15 @@ def read_defaults(data: dict, path: Path) -> list[tuple[str, str]]:
     entries = data.pop("defaults", []) or []
     if not isinstance(entries, list):
         raise SpecError(f"{display(path)}: 'defaults' must be a list of 'group: choice' entries")
-    out = []
+    out: list[tuple[str, str]] = []
     for i, entry in enumerate(entries):
         if not (isinstance(entry, dict) and len(entry) == 1):
             raise SpecError(f"{display(path)}: defaults[{i}] must be one 'group: choice' mapping, got {entry!r}")
         (group, choice), = entry.items()
+        earlier = [c for g, c in out if g == group]
+        if earlier:
+            raise SpecError(f"{display(path)}: defaults lists group '{group}' twice ({earlier[0]!r} and {choice!r}); "
+                            "a group takes one choice: keep one entry, and put other keys in the file itself")
         out.append((group, choice))
     return out
 
@@ -151,9 +166,25 @@ def compose(path: Path, group_overrides: dict[str, str]) -> tuple[dict, Provenan
     return tree, prov
 
 
-def merge_group(tree: dict, prov: Provenance, group: str, choice: str, path: Path, override: str | None) -> None:
+def read_group(group: str, choice: str, path: Path, override: str | None) -> tuple[Path, dict]:
     gpath = group_file(group, choice, path.parent, override or f"{display(path)}: defaults")
     gdata = load_yaml(gpath)
     if "defaults" in gdata:
         raise SpecError(f"{display(gpath)}: group files cannot have their own 'defaults'")
+    return gpath, gdata
+
+
+def merge_group(tree: dict, prov: Provenance, group: str, choice: str, path: Path, override: str | None) -> None:
+    gpath, gdata = read_group(group, choice, path, override)
     merge(tree, gdata, prov, display(gpath))
+
+
+def leaves(tree: dict, prefix: Key = ()) -> list[tuple[Key, Any]]:
+    """(key, value) of every leaf of a nested mapping; an empty mapping is a leaf."""
+    out: list[tuple[Key, Any]] = []
+    for k, v in tree.items():
+        if isinstance(v, dict) and v:
+            out.extend(leaves(v, prefix + (str(k),)))
+        else:
+            out.append((prefix + (str(k),), v))
+    return out

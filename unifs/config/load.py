@@ -10,9 +10,9 @@ import yaml
 
 from unifs.errors import SpecError
 
-from .compose import Key, Provenance, available_groups, compose, display, group_dirs, load_yaml
+from .compose import Key, Provenance, available_groups, compose, display, group_dirs, leaves, load_yaml, read_group
 from .fields import field_doc
-from .overrides import Override, split_overrides
+from .overrides import Override, Switch, parse_overrides
 from .schema import Spec
 from .typed import build, field_type, schema_fields
 
@@ -32,6 +32,12 @@ def resolve_spec_path(arg: str | os.PathLike) -> Path:
 
 
 def apply_override(tree: dict, prov: Provenance, ov: Override) -> None:
+    """Set one key. A mapping value for a section (`train={steps: 5}`) sets each key it names, as a
+    file's mapping merges: the keys it does not name keep their values."""
+    if isinstance(ov.value, dict) and ov.value and dataclasses.is_dataclass(field_type(Spec, ov.key, prov)):
+        for key, value in leaves(ov.value):
+            apply_override(tree, prov, Override(ov.text, ov.key + key, value, ov.add))
+        return
     node: Any = tree
     for part in ov.key[:-1]:
         if not isinstance(node.get(part), dict):
@@ -77,12 +83,32 @@ def link_schedule_labels(spec: Spec, prov: Provenance, spec_dir: Path) -> None:
         spec.eval.intervals = named_schedule(name, spec_dir)
 
 
+def reapply_switch(tree: dict, prov: Provenance, sw: Switch, path: Path) -> None:
+    """At its place on the command line, a group switch wins over the key overrides before it: every
+    key its group file sets takes the group file's value again, and is recorded as set here (so
+    `schedule.name` and `schedule.intervals` stay one pair). Keys the spec file itself sets stay
+    on top of the group file, as in `defaults:`."""
+    gpath, gdata = read_group(sw.group, sw.choice, path, sw.source)
+    for key, value in leaves(gdata):
+        if prov.source_of(key) == display(gpath) or prov.source_of(key).startswith("override "):
+            node = tree
+            for part in key[:-1]:
+                node = node.setdefault(part, {})
+            node[key[-1]] = value
+            prov.record(key, f"{sw.source} ({display(gpath)})")
+
+
 def load_with_provenance(arg: str | os.PathLike, overrides: Iterable[str] = ()) -> tuple[Spec, Provenance, Path]:
+    """Compose a spec file, then apply the overrides left to right (the last one wins)."""
     path = resolve_spec_path(arg)
-    switches, keyed = split_overrides(list(overrides), available_groups(path.parent))
-    tree, prov = compose(path, switches)
-    for ov in keyed:
-        apply_override(tree, prov, ov)
+    items = parse_overrides(list(overrides), available_groups(path.parent))
+    last_switch = {item.group: item for item in items if isinstance(item, Switch)}  # the last choice of a group
+    tree, prov = compose(path, {g: sw.choice for g, sw in last_switch.items()})
+    for item in items:
+        if isinstance(item, Override):
+            apply_override(tree, prov, item)
+        elif last_switch[item.group] is item:
+            reapply_switch(tree, prov, item, path)
     spec = build(Spec, tree, prov)
     link_schedule_labels(spec, prov, path.parent)
     spec.apply_debug()
@@ -93,6 +119,8 @@ def load_with_provenance(arg: str | os.PathLike, overrides: Iterable[str] = ()) 
         raise SpecError(f"{where}: {err}", err.key) from None
     if not spec.run.name:
         spec.run.name = path.parent.name if path.name == "config.yaml" else path.stem
+    if path.name == "config.yaml" and not prov.source_of(("run", "dir")).startswith("override "):
+        spec.run.dir = str(path.parent)  # a run directory is where it lies now, even if it was moved
     return spec, prov, path
 
 

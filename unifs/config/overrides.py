@@ -1,8 +1,12 @@
 """Command-line overrides.
 
-    a.b.c=value   set a key the schema knows (value parsed as YAML: 3, 1.0e-4, [1,2], true, text)
+    a.b.c=value   set a key the schema knows (value parsed as YAML: 3, 1.0e-4, [1,2], true, text);
+                  a mapping value (train={steps: 5}) sets each key it names and keeps the others
     +a.b.c=value  the same, but only for a key the spec files do not set (fails if they do)
     group=choice  switch (or add) the `defaults:` entry of a group, e.g. schedule=ratio_128x
+
+They apply left to right: a later one wins over an earlier one wherever both set a key
+(`unifs.config.load`).
 """
 from __future__ import annotations
 
@@ -45,10 +49,22 @@ def parse_override(text: str) -> Override:
     return Override(text=text, key=parts, value=parse_value(raw), add=add)
 
 
-def split_overrides(texts: list[str], groups: list[str]) -> tuple[dict[str, str], list[Override]]:
-    """Separate group switches (`group=choice`) from key overrides (`a.b=value`)."""
-    switches: dict[str, str] = {}
-    keyed: list[Override] = []
+@dataclass(frozen=True)
+class Switch:
+    """`group=choice`: switch (or add) a `defaults:` entry."""
+
+    text: str
+    group: str
+    choice: str
+
+    @property
+    def source(self) -> str:
+        return f"override {self.text}"
+
+
+def parse_overrides(texts: list[str], groups: list[str]) -> list[Override | Switch]:
+    """The command line's overrides in their order: group switches (`group=choice`) and key overrides."""
+    items: list[Override | Switch] = []
     for text in texts:
         ov = parse_override(text)
         if len(ov.key) == 1 and not ov.add and not isinstance(ov.value, dict):
@@ -57,7 +73,7 @@ def split_overrides(texts: list[str], groups: list[str]) -> tuple[dict[str, str]
                     f"override {text!r}: '{ov.key[0]}' is not a group (groups: {', '.join(groups)}); "
                     f"to set a key write {ov.key[0]}.FIELD=value"
                 )
-            switches[ov.key[0]] = str(ov.value)
+            items.append(Switch(text, ov.key[0], str(ov.value)))
         else:
-            keyed.append(ov)
-    return switches, keyed
+            items.append(ov)
+    return items
