@@ -44,3 +44,25 @@ def test_eval_labels():
     assert eval_label(load_spec("experiments/baseline.yaml")) == "full-h4"
     assert eval_label(load_spec("experiments/unifs.yaml", ["eval.intervals=[1,1,1,2,2]"])) == "n1-1-1-2-2-h4"
     assert eval_label(load_spec("experiments/unifs.yaml", ["eval.weights=snapshots/step_000500.pt"])) == "train-h4-step_000500"
+
+
+def test_a_failed_evaluation_leaves_no_eval_directory(tmp_path, monkeypatch):
+    """The eval/<label>/ directory appears only once the evaluation writes its results."""
+    from pathlib import Path
+
+    from unifs.errors import SpecError
+    from unifs.evaluate import runner
+    from unifs.run_dirs import claim_run_dir
+
+    root = Path(__file__).resolve().parents[1]
+    run_dir = claim_run_dir(load_spec(root / "experiments/unifs.yaml", ["model=micro", f"run.dir={tmp_path / 'run'}"]))
+    with pytest.raises(SpecError, match="names no file"):  # no such weights: refused before any episode
+        runner.evaluate(load_spec(run_dir, ["eval.weights=snapshots/step_000009.pt"]), run_dir)
+
+    def no_libero(spec, run_dir):
+        raise ModuleNotFoundError("No module named 'libero'")
+
+    monkeypatch.setattr(runner, "run_all", no_libero)  # the simulator fails once the episodes start
+    with pytest.raises(ModuleNotFoundError):
+        runner.evaluate(load_spec(run_dir, ["eval.untrained=true"]), run_dir)
+    assert not (run_dir / "eval").exists()

@@ -183,11 +183,11 @@ def versions(spec: Spec) -> dict[str, str]:
 def evaluate(spec: Spec, run_dir: Path) -> Path:
     """Run spec.eval.episodes episodes and write RUN_DIR/eval/<label>/."""
     out = run_dir / "eval" / eval_label(spec)
-    out.mkdir(parents=True, exist_ok=True)
     weights = weights_info(spec, run_dir)
     start = time.perf_counter()
     episodes = run_all(spec, run_dir)
     seconds = time.perf_counter() - start
+    out.mkdir(parents=True, exist_ok=True)  # only now: a failed evaluation leaves no empty directory
     intervals = spec.inference_intervals()
     meta = {
         "label": out.name, "run_dir": str(run_dir), "training_hash": training_hash(spec), "task": spec.task.name,
