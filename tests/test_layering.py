@@ -34,6 +34,9 @@ NEVER = {
     "unifs.data": {"unifs.model", "unifs.envs", "unifs.collect"},  # reading demos needs no simulator
     "unifs.sweep": {"unifs.model", "unifs.envs", "unifs.data", "unifs.collect", "unifs.train"},  # runs them as commands
 }
+# the modules a part may import all the same: the sweep's plan names the demo files its trainings will
+# collect (a function of the spec, no simulator), without collecting anything
+NEVER_EXCEPT = {"unifs.sweep": {"unifs.collect.settings"}}
 # analysis reads result files only: of unifs it imports atomic writes and results.csv's columns
 ANALYSIS_MAY_IMPORT = {"unifs.atomic", "unifs.results_schema"}
 
@@ -122,8 +125,9 @@ def layering_faults(root: Path) -> list[str]:
             faults.append(f"{src} imports analysis: {where}")
         elif src in FLOORS and dst in FLOORS and FLOORS[dst] > FLOORS[src]:
             faults.append(f"{src} (floor {FLOORS[src]}) imports {dst} (floor {FLOORS[dst]}), up a floor: {where}")
-        if dst in NEVER.get(src, ()):
-            faults.append(f"{src} never imports {dst}: {where}")
+        banned = sorted(m for m in modules if m.split(" -> ")[1] not in NEVER_EXCEPT.get(src, ()))
+        if dst in NEVER.get(src, ()) and banned:
+            faults.append(f"{src} never imports {dst}: {', '.join(banned)}")
     part_edges: dict[str, set[str]] = {}
     for src, dst in pairs:
         part_edges.setdefault(src, set()).add(dst)

@@ -40,7 +40,7 @@ def write_sweep(tmp_path: Path, demos: Path, rows: dict) -> Path:
 
 def sweep_cmd(sweep: Path, tmp_path: Path) -> list[str]:
     return [sys.executable, "-m", "unifs.sweep", str(sweep), "--runs-dir", str(tmp_path / "runs"),
-            "--out", str(tmp_path / "out")]
+            "--out", str(tmp_path / "out" / "mini")]
 
 
 def commands_run(runs: Path) -> int:

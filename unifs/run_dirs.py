@@ -1,13 +1,24 @@
-"""Run directories: where a trained run lives, its saved spec, and refusing a conflicting reuse."""
+"""Run directories: where a trained run lives, its saved spec, and refusing a conflicting reuse.
+
+Every command names a trained run the same way: `runs/<training hash>/` (or `run.dir`), so `make run`,
+`python -m unifs.train` and every sweep find one another's runs. Directories named the older way,
+`runs/<experiment name>-<training hash>/`, are still found and used in place; one command gives
+them the current names (checking each one's spec against its hash first):
+
+    python -m unifs.run_dirs migrate [--runs-dir runs] [--dry-run]
+"""
 from __future__ import annotations
 
+import argparse
 import fcntl
 import os
+import re
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Iterator
+from typing import Iterator, Sequence
 
 from unifs.atomic import atomic_write_text
+from unifs.cli import run_main
 from unifs.config import Spec, dump_spec, load_spec, training_diff, training_hash
 from unifs.errors import RunFailed, SpecError
 
@@ -18,6 +29,8 @@ TRAIN_LOG = "train_log.csv"
 TRAINED = "trained.json"  # written when training reached train.steps
 SNAPSHOTS = "snapshots"
 LOCK = ".train.lock"  # held (flock) by the process training the run
+RUNS = Path("runs")  # where trained runs live, one directory per training hash
+LEGACY_NAME = re.compile(r"^(?P<name>.+)-(?P<hash>[0-9a-f]{12})$")  # runs/<name>-<hash>, the older naming
 
 
 @contextmanager
@@ -66,9 +79,44 @@ def is_trained(run_dir: Path) -> bool:
     return (run_dir / TRAINED).is_file()
 
 
-def run_dir_of(spec: Spec) -> Path:
-    """`run.dir`, or runs/<run name>-<training hash>."""
-    return Path(spec.run.dir) if spec.run.dir else Path("runs") / f"{spec.run.name}-{training_hash(spec)}"
+def run_dir_of(spec: Spec, root: Path = RUNS) -> Path:
+    """`run.dir`, or root/<training hash> (an existing root/<name>-<training hash> of the older naming)."""
+    return Path(spec.run.dir) if spec.run.dir else find_run_dir(root, training_hash(spec))
+
+
+def find_run_dir(root: Path, hash_: str) -> Path:
+    """root/<hash>; where only a run directory of the older naming root/<name>-<hash> exists, that one."""
+    canonical = root / hash_
+    if canonical.exists():
+        return canonical
+    legacy = sorted(p for p in root.glob(f"*-{hash_}") if (p / CONFIG).is_file())
+    return legacy[0] if legacy else canonical
+
+
+def migrate(root: Path, dry_run: bool = False) -> list[str]:
+    """Rename every root/<name>-<hash> whose saved spec still has that training hash to root/<hash>.
+    Returns one line per directory of the older naming: moved, or left and why."""
+    lines = []
+    for path in sorted(p for p in root.iterdir() if p.is_dir()) if root.is_dir() else []:
+        m = LEGACY_NAME.match(path.name)
+        if not m or not (path / CONFIG).is_file():
+            continue
+        target = root / m["hash"]
+        try:
+            now = training_hash(load_spec(path))
+        except SpecError as err:
+            lines.append(f"left {path}: its config.yaml no longer loads ({err})")
+            continue
+        if now != m["hash"]:
+            lines.append(f"left {path}: its spec now has training hash {now}, not {m['hash']} "
+                         f"(compare: python -m unifs.config {path} --hash)")
+        elif target.exists():
+            lines.append(f"left {path}: {target} exists already")
+        else:
+            if not dry_run:
+                path.rename(target)
+            lines.append(f"{'would move' if dry_run else 'moved'} {path} -> {target}")
+    return lines
 
 
 def claim_run_dir(spec: Spec) -> Path:
@@ -87,3 +135,20 @@ def claim_run_dir(spec: Spec) -> Path:
     spec.run.dir = str(run_dir)
     atomic_write_text(saved, dump_spec(spec))
     return run_dir
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m unifs.run_dirs", description="Run directories. migrate: rename "
+                                     "runs/<name>-<training hash>/ (the older naming) to runs/<training hash>/, "
+                                     "where every command looks.")
+    parser.add_argument("command", choices=["migrate"])
+    parser.add_argument("--runs-dir", default=str(RUNS), help="the folder of run directories (default: runs)")
+    parser.add_argument("--dry-run", action="store_true", help="say what would move, move nothing")
+    args = parser.parse_args(argv)
+    lines = migrate(Path(args.runs_dir), args.dry_run)
+    print("\n".join(lines) if lines else f"nothing to migrate in {args.runs_dir}")
+    return 0
+
+
+if __name__ == "__main__":
+    run_main(main)

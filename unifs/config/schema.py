@@ -92,8 +92,9 @@ class EvalConfig:
 class RunConfig:
     """Where results go (never part of the training hash)."""
 
-    dir: str = knob("", "run directory; empty = runs/<name>-<training hash>", training=False)
-    name: str = knob("", "run name; empty = the experiment file's stem", training=False)
+    dir: str = knob("", "run directory; empty = runs/<training hash> (shared by every command and sweep)", training=False)
+    name: str = knob("", "a label saved with the run; empty = the experiment file's stem (not part of the directory name)",
+                     training=False)
 
 
 @dataclass

@@ -6,7 +6,7 @@ Writes RUN_DIR/eval/<label>/{eval.json, latency.csv, drift.npz, trace.npz, video
 
 Given a spec instead of a run directory, it evaluates an untrained policy (eval.untrained: random
 weights from train.seed, identity action normaliser) as a wiring check, into run.dir (default
-runs/<name>-<training hash>)/eval/<label>-untrained/, e.g.
+runs/<training hash>)/eval/<label>-untrained/, e.g.
     python -m unifs.evaluate experiments/unifs.yaml task=libero_spatial eval.episodes=1 eval.max_steps=16 run.dir=/tmp/x
 """
 from __future__ import annotations

@@ -1,8 +1,11 @@
-"""python -m unifs.sweep sweeps/NAME.yaml [--jobs N] [--dry-run] [--launcher local|slurm] [--runs-dir runs]
+"""python -m unifs.sweep sweeps/NAME.yaml [--jobs N] [--dry-run] [--launcher local|slurm] [--runs-dir runs] [--out DIR]
 
-Prints the plan, trains what is missing, evaluates every row, writes sweeps_out/NAME/results.{csv,md}
-and the analysis tables and plots. Trained runs live in runs/<training hash> and are shared across
-sweeps; a rerun redoes nothing finished. Exits 1 when any job failed (the others still run).
+Prints the plan (every job, what it trains or evaluates, the demos it collects first, the expected
+wall time from the job times of runs already measured), trains what is missing, evaluates every row,
+and writes results.{csv,md} and the analysis tables and plots into sweeps_out/NAME/ (--out DIR).
+Trained runs live in runs/<training hash>, the same directory `make run` and `python -m unifs.train`
+use, and are shared across sweeps; a rerun redoes nothing finished. Exits 1 when any job failed (the
+others still run).
 """
 from __future__ import annotations
 
@@ -17,10 +20,11 @@ from pathlib import Path
 from typing import Sequence
 
 from unifs.cli import INTERRUPTED, run_main
-from unifs.sweep.results import write_results
+from unifs.sweep.estimate import forecast
 from unifs.sweep.expand import load_sweep
 from unifs.sweep.launch import launcher_of
 from unifs.sweep.plan import Job, describe, jobs_of, plan_rows
+from unifs.sweep.results import write_results
 
 
 class Progress:
@@ -80,23 +84,34 @@ def run_analysis(out_dir: Path, rows: list[dict]) -> None:
             print(f"warning: {module} failed: {proc.stderr.strip()}", file=sys.stderr)
 
 
+def planned_parallel(sweep, args: argparse.Namespace) -> int:
+    """Jobs at once for the estimate (0: a cluster runs them all together), without starting a launcher."""
+    if (args.launcher or (sweep.launcher or {}).get("kind", "local")) == "slurm":
+        return 0
+    jobs = args.jobs or (sweep.launcher or {}).get("jobs", 1)
+    return jobs if isinstance(jobs, int) and not isinstance(jobs, bool) and jobs > 0 else 1
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m unifs.sweep", description=__doc__.split("\n\n")[1])
     parser.add_argument("sweep", help="sweep file, e.g. sweeps/freq_ratio.yaml")
     parser.add_argument("--jobs", type=int, default=None, help="parallel local jobs (default: launcher.jobs or 1)")
     parser.add_argument("--dry-run", action="store_true", help="print the plan and exit")
     parser.add_argument("--launcher", choices=["local", "slurm"], default=None)
-    parser.add_argument("--runs-dir", default="runs", help="content-addressed store of trained runs")
-    parser.add_argument("--out", default="sweeps_out", help="where results go (OUT/NAME/)")
+    parser.add_argument("--runs-dir", default="runs", help="the trained runs, one directory per training hash (default: runs)")
+    parser.add_argument("--out", metavar="DIR", help="output directory of this sweep's results (default: sweeps_out/NAME/)")
     args = parser.parse_args(argv)
     started = time.time()
     sweep = load_sweep(args.sweep)
-    planned = plan_rows(sweep, Path(args.runs_dir))
+    runs_root = Path(args.runs_dir)
+    planned = plan_rows(sweep, runs_root)
     trains, evals = jobs_of(sweep, planned)
-    print(f"sweep {sweep.name}: {len(sweep.rows)} rows\n{describe(trains, evals)}", flush=True)
+    out_dir = Path(args.out) if args.out else Path("sweeps_out") / sweep.name
+    per_job, summary = forecast(trains, evals, planned_parallel(sweep, args), runs_root)
+    print(f"sweep {sweep.name}: {len(sweep.rows)} rows ({args.sweep})\n{describe(trains, evals, per_job)}\n{summary}\n"
+          f"results: {out_dir / 'results.csv'} and results.md; tables and plots in {out_dir / 'analysis'}/", flush=True)
     if args.dry_run:
         return 0
-    out_dir = Path(args.out) / sweep.name
     out_dir.mkdir(parents=True, exist_ok=True)
     launcher = launcher_of(sweep.launcher, args.launcher, args.jobs, out_dir)
     todo_train = [j for j in trains if not j.done]

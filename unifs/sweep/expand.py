@@ -29,6 +29,7 @@ class Row:
     label: str  # e.g. "UniFS/lift"
     axes: dict[str, str]  # axis -> value label
     overrides: tuple[str, ...]
+    train_label: str = ""  # the labels of the axes that change training (freq_ratio's: none, so the base's name)
 
     @property
     def train_overrides(self) -> tuple[str, ...]:
@@ -100,7 +101,8 @@ def load_sweep(path: str | Path) -> Sweep:
     for combo in combine(read_axes(data.get("grid"), f"{where}: grid"), read_axes(data.get("zip"), f"{where}: zip"), where):
         label = "/".join(lbl for _, lbl, _ in combo) or "base"
         row_ov = tuple(overrides) + tuple(o for _, _, ov in combo for o in ov)
-        rows.append(Row(label=label, axes={a: lbl for a, lbl, _ in combo}, overrides=row_ov))
+        train_label = "/".join(lbl for _, lbl, ov in combo if not all(map(is_eval_override, ov))) or base.stem
+        rows.append(Row(label=label, axes={a: lbl for a, lbl, _ in combo}, overrides=row_ov, train_label=train_label))
     if len({r.label for r in rows}) != len(rows):
         raise SpecError(f"{where}: row labels are not unique; give axis values distinct labels")
     return Sweep(name=data.get("name") or path.stem, path=path, base=base, overrides=overrides, rows=rows,

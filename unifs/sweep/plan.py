@@ -8,7 +8,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from unifs.config import Spec, load_spec, training_hash
-from unifs.run_dirs import is_trained
+from unifs.run_dirs import find_run_dir, is_trained
 from unifs.sweep.expand import Row, Sweep
 
 NOT_EVAL_IDENTITY = {"workers", "videos", "label"}  # eval fields that do not change the numbers
@@ -24,6 +24,8 @@ class Job:
     done: bool
     gpus: int = 1
     needs: str = ""  # training hash an evaluation waits for
+    detail: str = ""  # what the job trains or evaluates, for the plan
+    spec: Spec | None = None
 
 
 def eval_hash(spec: Spec) -> str:
@@ -53,9 +55,28 @@ def plan_rows(sweep: Sweep, runs_root: Path) -> list[Planned]:
     for row in sweep.rows:
         spec = load_spec(sweep.base, list(row.overrides))
         h = training_hash(spec)
-        run_dir = runs_root / h
+        run_dir = find_run_dir(runs_root, h)
         out.append(Planned(row, spec, h, run_dir, eval_dir_of(spec, run_dir)))
     return out
+
+
+def schedule_text(intervals: list[int], name: str) -> str:
+    return f"{name} [{', '.join(map(str, intervals))}]" if name and name != "custom" else f"[{', '.join(map(str, intervals))}]"
+
+
+def training_detail(spec: Spec) -> str:
+    """What a training trains, read off its spec (not off the row labels, which may name eval settings)."""
+    c = spec.components
+    parts = [name for name, on in (("FSA", c.fsa), ("LVI", c.lvi), ("MLS", c.mls)) if on]
+    schedule = schedule_text(spec.training_intervals(), spec.schedule.name) if c.fsa else "every interval 1 (FSA off)"
+    return (f"{spec.task.name}, model {spec.model.name}, {'+'.join(parts) or 'baseline'}, trains at {schedule}, "
+            f"{spec.train.steps} steps, seed {spec.train.seed}")
+
+
+def eval_detail(spec: Spec) -> str:
+    schedule = schedule_text(spec.inference_intervals(), spec.eval.schedule or spec.schedule.name) if spec.components.fsa \
+        else "every interval 1 (FSA off)"
+    return f"{spec.eval.episodes} episodes at {schedule}, exec horizon {spec.eval.exec_horizon}"
 
 
 def jobs_of(sweep: Sweep, planned: list[Planned]) -> tuple[list[Job], list[Job]]:
@@ -64,23 +85,31 @@ def jobs_of(sweep: Sweep, planned: list[Planned]) -> tuple[list[Job], list[Job]]
     for p in planned:
         if p.hash not in trains:
             trains[p.hash] = Job(
-                kind="train", name=f"{p.row.label} ({p.hash})",
+                kind="train", name=f"{p.row.train_label} ({p.hash})",
                 command=[sys.executable, "-m", "unifs.train", str(sweep.base), *p.row.train_overrides, f"run.dir={p.run_dir}"],
                 run_dir=p.run_dir, log=p.run_dir / "train.out", done=is_trained(p.run_dir), gpus=p.spec.train.gpus,
+                detail=training_detail(p.spec), spec=p.spec,
             )
         evals.append(Job(
             kind="eval", name=p.row.label,
             command=[sys.executable, "-m", "unifs.evaluate", str(p.run_dir), *p.row.eval_overrides,
                      f"eval.label={p.eval_dir.name}"],
             run_dir=p.run_dir, log=p.eval_dir / "eval.out", done=(p.eval_dir / "eval.json").is_file(), needs=p.hash,
+            detail=eval_detail(p.spec), spec=p.spec,
         ))
     return list(trains.values()), evals
 
 
-def describe(trains: list[Job], evals: list[Job]) -> str:
+def describe(trains: list[Job], evals: list[Job], estimates: dict[int, str] | None = None) -> str:
+    """The plan, one line per job: state, kind, name, what it does, where; `estimates` (id(job) -> text)
+    adds each job's expected time."""
+    estimates = estimates or {}
     lines = [f"plan: {sum(not j.done for j in trains)} to train, {sum(not j.done for j in evals)} to evaluate, "
              f"{sum(j.done for j in trains)} trained and {sum(j.done for j in evals)} evaluated already"]
     for j in trains + evals:
         state = "done" if j.done else ("train" if j.kind == "train" else "evaluate")
-        lines.append(f"  [{state:>8}] {j.kind:5} {j.name}  -> {j.run_dir}")
+        where = j.run_dir if j.kind == "train" else j.log.parent
+        lines.append(f"  [{state:>8}] {j.kind:5} {j.name}: {j.detail}  -> {where}")
+        if id(j) in estimates:
+            lines.append(f"             {estimates[id(j)]}")
     return "\n".join(lines)

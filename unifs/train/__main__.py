@@ -1,6 +1,6 @@
 """python -m unifs.train EXPERIMENT [overrides...]
 
-Trains into run.dir (default runs/<name>-<training hash>). An existing run directory resumes from its
+Trains into run.dir (default runs/<training hash>, where sweeps look too). An existing run directory resumes from its
 checkpoint; one whose spec differs in a training field is refused with the difference.
 Under `torchrun --nproc_per_node=N` the global batch stays the same (split across processes).
 """
