@@ -1,4 +1,6 @@
 # unifs: `make install`, `make test`, `make run`, `make sweep NAME=smoke`
+# EXP= picks experiments/EXP.yaml for `make run`, NAME= sweeps/NAME.yaml for `make sweep`; ARGS= is passed on:
+#   make run ARGS='collect.workers=2'    make sweep NAME=ablation ARGS='--jobs 2'    make test ARGS='-k config'
 PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
@@ -6,6 +8,7 @@ STAMP := $(VENV)/.installed
 LIBERO_STAMP := $(VENV)/.installed-libero
 NAME ?= smoke
 EXP ?= unifs
+ARGS ?=
 
 .PHONY: install install-libero test run sweep clean-venv
 
@@ -35,14 +38,14 @@ $(LIBERO_STAMP): $(STAMP) scripts/link-libero-assets.py
 	touch $(LIBERO_STAMP)
 
 test: install install-libero
-	$(PY) -m pytest tests
+	$(PY) -m pytest tests $(ARGS)
 
 # The main job on the CPU default: train experiments/$(EXP).yaml, then evaluate it.
 run: install
-	$(PY) -m unifs.run experiments/$(EXP).yaml
+	$(PY) -m unifs.run experiments/$(EXP).yaml $(ARGS)
 
 sweep: install
-	$(PY) -m unifs.sweep sweeps/$(NAME).yaml
+	$(PY) -m unifs.sweep sweeps/$(NAME).yaml $(ARGS)
 
 clean-venv:
 	rm -rf $(VENV)

@@ -123,3 +123,118 @@ def test_jobs_ended_by_ctrl_c_or_sigterm_are_stopped_others_failed(tmp_path):
         assert outcome(job, rc).startswith(f"stopped (exit {rc}), resumable")
     for rc in (1, 2, -9):
         assert outcome(job, rc) == f"FAILED (exit {rc}), log: {tmp_path / 'train.out'}"
+
+
+# -- one naming of run directories; the dry run's plan ----------------------------------------
+
+def measured_run(root: Path, name: str, overrides: list[str], train_seconds: float | None = None,
+                 eval_seconds: float | None = None, episodes: int = 50) -> Path:
+    """A run directory as `make run` leaves it: config.yaml, trained.json, one eval.json (no weights)."""
+    import json
+
+    from unifs.config import dump_spec, load_spec
+
+    spec = load_spec(BASE, overrides)
+    run_dir = root / name
+    (run_dir / "eval" / "train-h4").mkdir(parents=True)
+    spec.run.dir = str(run_dir)
+    (run_dir / "config.yaml").write_text(dump_spec(spec))
+    if train_seconds is not None:
+        (run_dir / "trained.json").write_text(json.dumps({"step": spec.train.steps, "train_seconds": train_seconds}))
+    if eval_seconds is not None:
+        (run_dir / "eval" / "train-h4" / "eval.json").write_text(json.dumps(
+            {"eval_seconds": eval_seconds, "workers": 1, "per_episode": [{"success": True}] * episodes}))
+    return run_dir
+
+
+def test_make_run_and_every_sweep_name_a_run_the_same_way(tmp_path):
+    from unifs.config import load_spec, training_hash
+    from unifs.run_dirs import run_dir_of
+
+    spec = load_spec(BASE)
+    h = training_hash(spec)
+    assert run_dir_of(spec) == Path("runs") / h  # what make run / python -m unifs.train train into
+    s = load_sweep(ROOT / "sweeps" / "freq_ratio.yaml")
+    assert {p.run_dir for p in plan_rows(s, tmp_path)} == {tmp_path / h}  # where the sweep looks
+    legacy = measured_run(tmp_path, f"unifs-{h}", [], train_seconds=1628.0)  # the older runs/unifs-<hash>
+    assert run_dir_of(spec, tmp_path) == legacy
+    trains, evals = jobs_of(s, plan_rows(s, tmp_path))
+    assert [(j.run_dir, j.done) for j in trains] == [(legacy, True)]  # found: nothing to train again
+    assert all(j.run_dir == legacy for j in evals)
+
+
+def test_migrate_renames_older_run_directories_after_checking_their_hash(tmp_path):
+    from unifs.config import load_spec, training_hash
+    from unifs.run_dirs import main, migrate
+
+    h = training_hash(load_spec(BASE))
+    measured_run(tmp_path, f"unifs-{h}", [])
+    measured_run(tmp_path, "old-0123456789ab", [])  # its name says another hash than its spec has
+    (tmp_path / "probe-b4k8").mkdir()  # not of the older naming: untouched
+    assert migrate(tmp_path, dry_run=True) == [
+        f"left {tmp_path}/old-0123456789ab: its spec now has training hash {h}, not 0123456789ab "
+        f"(compare: python -m unifs.config {tmp_path}/old-0123456789ab --hash)",
+        f"would move {tmp_path}/unifs-{h} -> {tmp_path}/{h}"]
+    assert main(["migrate", "--runs-dir", str(tmp_path)]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == [h, "old-0123456789ab", "probe-b4k8"]
+    assert load_spec(tmp_path / h).run.dir == str(tmp_path / h)  # the moved run trains and evaluates in place
+
+
+def test_dry_run_labels_jobs_by_what_they_do_and_estimates_from_measured_jobs(tmp_path, capsys):
+    from unifs.config import load_spec, training_hash
+    from unifs.sweep.__main__ import main
+    from unifs.sweep.estimate import forecast
+
+    # measured elsewhere: a training of the same shape (another seed) and an evaluation of the same task
+    measured_run(tmp_path, "seed1", ["train.seed=1"], train_seconds=1600.0, eval_seconds=100.0)
+    assert main([str(ROOT / "sweeps" / "freq_ratio.yaml"), "--dry-run", "--runs-dir", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    h = training_hash(load_spec(BASE))
+    assert f"[   train] train unifs ({h}): lift, model tiny, FSA+LVI+MLS, trains at ratio_16x [1, 2, 4, 8, 16], " \
+           "8000 steps, seed 0" in out  # not labelled by its first row, 1x
+    assert "eval  1x: 50 episodes at ratio_1x [1, 1, 1, 1, 1], exec horizon 4" in out
+    assert "~ 26.7 min: 0.200 s/step x 8000 steps, measured by 1 trained run(s) of the same shape: seed1" in out
+    assert "~ 1.7 min: 2.0 s/episode x 50 episodes / 1 worker(s)" in out
+    # 1600 s of training + 9 evaluations of 100 s
+    assert "estimate: ~ 41.7 min wall with 1 job(s) at a time: 26.7 min of training (1 of 1 jobs timed) + " \
+           "15.0 min of evaluation (9 of 9 jobs timed)" in out
+    assert "results: sweeps_out/freq_ratio/results.csv" in out
+    s = load_sweep(ROOT / "sweeps" / "freq_ratio.yaml")
+    trains, evals = jobs_of(s, plan_rows(s, tmp_path))
+    assert "~ 20.8 min wall with 2 job(s) at a time" in forecast(trains, evals, 2, tmp_path)[1]
+    assert not (tmp_path / h).exists()  # a dry run writes nothing
+
+
+def test_dry_run_lists_the_demo_collections_and_says_when_nothing_is_timed(tmp_path, capsys):
+    from unifs.sweep.__main__ import main
+
+    sweep = sweep_file(tmp_path, name="s", grid={"seed": {"s0": "train.seed=0", "s1": "train.seed=1"}},
+                       overrides=["task=stack", "collect.out=" + str(tmp_path / "demos.hdf5")])
+    assert main([str(sweep), "--dry-run", "--runs-dir", str(tmp_path / "runs"), "--out", str(tmp_path / "o")]) == 0
+    out = capsys.readouterr().out
+    assert "train s0 (" in out and "train s1 (" in out and "stack, model tiny, FSA+LVI+MLS" in out
+    assert f"{tmp_path / 'demos.hdf5'}: 100 scripted stack demos, collected by the first training that needs them " \
+           "(2 training(s) train on them)" in out
+    assert "estimate: unknown: none of the 4 job(s) to run has a measured job like it" in out
+    assert f"results: {tmp_path / 'o' / 'results.csv'}" in out
+
+
+def test_make_passes_exp_name_and_args_on(tmp_path):
+    import shutil
+    import subprocess
+
+    if not shutil.which("make"):
+        pytest.skip("no make")
+    stamp = tmp_path / "installed"
+    stamp.touch()  # the install steps count as done: make -n then prints only the command itself
+
+    def dry(*args: str) -> str:
+        proc = subprocess.run(["make", "-n", *args, f"STAMP={stamp}", f"LIBERO_STAMP={stamp}"], cwd=ROOT,
+                              capture_output=True, text=True)
+        assert proc.returncode == 0, proc.stderr
+        return proc.stdout
+
+    assert "-m unifs.run experiments/unifs.yaml collect.workers=2" in dry("run", "ARGS=collect.workers=2")
+    assert "-m unifs.run experiments/baseline.yaml" in dry("run", "EXP=baseline")
+    assert "-m unifs.sweep sweeps/ablation.yaml --jobs 2" in dry("sweep", "NAME=ablation", "ARGS=--jobs 2")
+    assert "-m pytest tests -k config" in dry("test", "ARGS=-k config")
