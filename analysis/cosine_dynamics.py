@@ -1,5 +1,5 @@
-"""python -m analysis.cosine_dynamics RUN_OR_EVAL_DIR [--compare OTHER_DIR] [--label L] [--episode E]
-                                      [--out DIR] [--rerun] [--spawn]
+"""python -m analysis.cosine_dynamics RUN_OR_EVAL_DIR [--compare OTHER_DIR] [--label L ...] [--episode E ...]
+                                      [--out DIR] [--rerun] [--spawn | --serve]
 
 Layer-wise temporal dynamics (paper Fig. 2 and the appendix figure): 1 - cos(h_t, h_{t+1}) per hidden
 state, as curves over one episode coloured shallow (blue) -> deep (red), and as per-layer box plots
@@ -17,8 +17,8 @@ from typing import Sequence
 import numpy as np
 from matplotlib.cm import ScalarMappable
 
-from analysis.io import Drift, InputError, cli, component_count, display_name, eval_dirs, eval_meta, load_drift, \
-    load_trace, out_dir
+from analysis.io import EPISODE_HELP, LABEL_HELP, OUT_HELP, Drift, InputError, cli, component_count, display_name, \
+    eval_dirs, eval_meta, load_drift, load_trace, out_dir
 from analysis.style import DEPTH_CMAP, announce, depth_colors, depth_norm, plt, write_figure_and_table
 
 MAX_LABELS = 16
@@ -95,16 +95,18 @@ def plot_boxes(ax: plt.Axes, d: Drift) -> None:
     ax.set_ylabel("cosine distance")
 
 
-def figure(sources: list[Source], episode: int) -> plt.Figure:
-    n = len(sources)
-    fig, axes = plt.subplots(2, n, figsize=(5.2 * n, 6.4), squeeze=False, sharey="row")
+def figure(sources: list[Source], episodes: Sequence[int]) -> plt.Figure:
+    """One column per evaluation: a row (a) per episode in `episodes`, then (b) the box plots."""
+    n, rows = len(sources), len(episodes) + 1
+    fig, axes = plt.subplots(rows, n, figsize=(5.2 * n, 3.2 * rows), squeeze=False, sharey="row")
     for col, s in enumerate(sources):
-        plot_curves(axes[0, col], episode_curves(s.drift, episode))
-        ok = "success" if s.drift.success[episode] else "failure"
-        axes[0, col].set_title(f"{s.name}\n(a) episode {episode} ({ok})")
-        depth_colorbar(fig, axes[0, col], s.drift.layers)
-        plot_boxes(axes[1, col], s.drift)
-        axes[1, col].set_title(f"(b) all transitions, {s.drift.drift.shape[0]} episode(s)")
+        for r, episode in enumerate(episodes):
+            plot_curves(axes[r, col], episode_curves(s.drift, episode))
+            ok = "success" if s.drift.success[episode] else "failure"
+            axes[r, col].set_title((f"{s.name}\n" if r == 0 else "") + f"(a) episode {episode} ({ok})")
+            depth_colorbar(fig, axes[r, col], s.drift.layers)
+        plot_boxes(axes[-1, col], s.drift)
+        axes[-1, col].set_title(f"(b) all transitions, {s.drift.drift.shape[0]} episode(s)")
     for row in axes:
         row[0].set_ylim(bottom=0)
         for ax in row[1:]:
@@ -137,10 +139,11 @@ def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m analysis.cosine_dynamics", description=__doc__.split("\n\n")[1])
     p.add_argument("input", metavar="RUN_OR_EVAL_DIR", help="an eval dir, or a run dir (every eval/*/ in it)")
     p.add_argument("--compare", metavar="OTHER_DIR", help="another run/eval dir, shown side by side")
-    p.add_argument("--label", help="use RUN_DIR/eval/LABEL/ only")
-    p.add_argument("--compare-label", help="label within --compare (default: --label)")
-    p.add_argument("--episode", type=int, default=0, help="episode whose curves are drawn (default 0)")
-    p.add_argument("--out", help="output directory (default: RUN_OR_EVAL_DIR/analysis/)")
+    p.add_argument("--label", action="append", metavar="LABEL",
+                   help=LABEL_HELP + "; repeat for several (default: every eval/*/ with a drift.npz)")
+    p.add_argument("--compare-label", action="append", metavar="LABEL", help="--label within --compare (default: --label)")
+    p.add_argument("--episode", type=int, action="append", metavar="E", help=EPISODE_HELP)
+    p.add_argument("--out", metavar="DIR", help=OUT_HELP.format("RUN_OR_EVAL_DIR"))
     p.add_argument("--rerun", action="store_true", help="also write drift.rrd from trace.npz")
     p.add_argument("--spawn", action="store_true", help="open the recording in the Rerun viewer (implies --rerun)")
     return p
@@ -160,7 +163,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     sources = load_sources(args)
     rerun = args.rerun or args.spawn
     traces = [load_trace(s.path) for s in sources] if rerun else []  # fail before writing anything
-    fig = figure(sources, args.episode)
+    fig = figure(sources, args.episode or [0])
     out = out_dir(args.out, Path(args.input))
     written = write_figure_and_table(fig, out, "cosine_dynamics", "drift_stats.csv", STATS_HEADER, stats_rows(sources))
     if rerun:

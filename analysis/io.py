@@ -41,11 +41,17 @@ class InputError(Exception):
     """A directory lacks what a command needs, or a file in it is not in the expected format."""
 
 
+# The options of the analysis commands, one meaning each (as in unifs.sweep: --out is a directory):
+OUT_HELP = "output directory (default: {}/analysis/)"
+LABEL_HELP = "the evaluation RUN_DIR/eval/LABEL/"
+EPISODE_HELP = "episode to draw; repeat for several (default: 0, the first)"
+
+
 def sweep_dir_parser(prog: str, doc: str) -> argparse.ArgumentParser:
     """The command line of the commands that read a sweep's results.csv."""
     p = argparse.ArgumentParser(prog=prog, description=doc.split("\n\n")[1])
     p.add_argument("input", metavar="SWEEP_OUT_DIR", help="sweeps_out/NAME/ (holding results.csv)")
-    p.add_argument("--out", help="output directory (default: SWEEP_OUT_DIR/analysis/)")
+    p.add_argument("--out", metavar="DIR", help=OUT_HELP.format("SWEEP_OUT_DIR"))
     return p
 
 
@@ -123,12 +129,13 @@ def out_dir(arg: str | None, first_input: Path) -> Path:
 
 # --- evaluation directories ---------------------------------------------------------------------
 
-def eval_dirs(path: Path, label: str | None = None, needs: str = "drift.npz") -> list[Path]:
-    """An eval dir itself, RUN_DIR/eval/<label>/ with --label, or every RUN_DIR/eval/*/ holding `needs`."""
+def eval_dirs(path: Path, label: str | Sequence[str] | None = None, needs: str = "drift.npz") -> list[Path]:
+    """An eval dir itself, RUN_DIR/eval/<label>/ for each --label, or every RUN_DIR/eval/*/ holding `needs`."""
     if not path.is_dir():
         raise InputError(f"{path} does not exist; an evaluation directory is written by {evaluate_cmd(path)}")
-    if label is not None:
-        return [_labelled(path, label, needs)]
+    labels = [label] if isinstance(label, str) else list(label or [])
+    if labels:
+        return [_labelled(path, lab, needs) for lab in labels]
     if (path / needs).is_file() or (path / "eval.json").is_file():
         return [path]
     found = sorted(d for d in (path / "eval").glob("*/") if (d / needs).is_file())

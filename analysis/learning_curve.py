@@ -1,10 +1,10 @@
-"""python -m analysis.learning_curve RUN_DIR [RUN_DIR ...] [--out DIR]
+"""python -m analysis.learning_curve RUN_DIR [RUN_DIR ...] [--label L ...] [--out DIR]
 
 Success rate against training time: one point per evaluated weight file of a run (the snapshots
 evaluated by `python -m unifs.evaluate.snapshots RUN_DIR`, and the final checkpoint), at the training
 minutes stored with those weights; error bars are the binomial standard error over the episodes.
 One line per run and evaluation setting (the eval label without its "-step_N" suffix). Writes
-learning_curve.{png,pdf} and learning_curve.csv (default: into the first RUN_DIR).
+learning_curve.{png,pdf} and learning_curve.csv (default: into the first RUN_DIR's analysis/).
 """
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
 
-from analysis.io import InputError, cli, eval_dirs, load_json, evaluate_cmd
+from analysis.io import OUT_HELP, InputError, cli, eval_dirs, evaluate_cmd, load_json, out_dir
 from analysis.style import announce, plt, write_figure_and_table
 
 CSV_HEADER = ["run", "setting", "weights", "step", "train_minutes", "episodes", "successes", "success_rate", "success_se"]
@@ -62,13 +62,14 @@ def points(run_dirs: Sequence[Path]) -> list[Point]:
     return sorted(unique.values(), key=lambda p: (p.run, p.setting, p.step))
 
 
-def only_settings(pts: list[Point], settings: Sequence[str]) -> list[Point]:
-    if not settings:
+def only_settings(pts: list[Point], labels: Sequence[str]) -> list[Point]:
+    """The points of the evaluations labelled `labels` (a label without its -step_N suffix)."""
+    if not labels:
         return pts
-    kept = [p for p in pts if p.setting in settings]
+    kept = [p for p in pts if p.setting in labels]
     if not kept:
         found = ", ".join(sorted({p.setting for p in pts}))
-        raise InputError(f"--setting {' '.join(settings)}: no evaluation has that setting; the runs have: {found}")
+        raise InputError(f"--label {' --label '.join(labels)}: no evaluation has that label; the runs have: {found}")
     return kept
 
 
@@ -96,13 +97,14 @@ def csv_rows(pts: list[Point]) -> list[list[object]]:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m analysis.learning_curve", description=__doc__.split("\n\n")[1])
     parser.add_argument("runs", nargs="+", metavar="RUN_DIR")
-    parser.add_argument("--out", help="output directory (default: the first RUN_DIR)")
-    parser.add_argument("--setting", action="append", default=[], metavar="LABEL",
-                        help="keep only this evaluation setting (eval label without -step_N; repeatable; default: all)")
+    parser.add_argument("--label", action="append", default=[], metavar="LABEL",
+                        help="the evaluations RUN_DIR/eval/LABEL/ and LABEL-step_N/ of its snapshots; repeat for several "
+                             "(default: every label)")
+    parser.add_argument("--out", metavar="DIR", help=OUT_HELP.format("the first RUN_DIR"))
     args = parser.parse_args(argv)
     run_dirs = [Path(r) for r in args.runs]
-    pts = only_settings(points(run_dirs), args.setting)
-    out = Path(args.out) if args.out else run_dirs[0]
+    pts = only_settings(points(run_dirs), args.label)
+    out = out_dir(args.out, run_dirs[0])
     announce(write_figure_and_table(figure(pts), out, "learning_curve", "learning_curve.csv", CSV_HEADER, csv_rows(pts)))
     return 0
 

@@ -14,7 +14,8 @@ from typing import Sequence
 
 import numpy as np
 
-from analysis.io import InputError, Latency, cli, display_name, eval_dirs, eval_meta, load_latency, out_dir
+from analysis.io import EPISODE_HELP, LABEL_HELP, OUT_HELP, InputError, Latency, cli, display_name, eval_dirs, eval_meta, \
+    load_latency, out_dir
 from analysis.style import announce, plt, write_figure_and_table
 
 CSV_HEADER = ["pattern", "groups", "count", "mean_ms", "min_ms", "max_ms"]
@@ -93,7 +94,9 @@ def csv_rows(lat: Latency, chosen: dict[int, np.ndarray]) -> list[list[object]]:
     return out + [["all", "", ms.size, f"{ms.mean():.4f}", f"{ms.min():.4f}", f"{ms.max():.4f}"]]
 
 
-def one_eval_dir(path: Path, label: str | None) -> Path:
+def one_eval_dir(path: Path, label: list[str] | None) -> Path:
+    if label and len(label) > 1:
+        raise InputError(f"--label {' --label '.join(label)}: timing draws one evaluation; give one --label")
     dirs = eval_dirs(path, label, needs="latency.csv")
     if len(dirs) > 1:
         raise InputError(f"{path} holds {len(dirs)} evaluations ({', '.join(d.name for d in dirs)}); "
@@ -104,10 +107,10 @@ def one_eval_dir(path: Path, label: str | None) -> Path:
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m analysis.timing", description=__doc__.split("\n\n")[1])
     p.add_argument("input", metavar="EVAL_DIR", help="RUN_DIR/eval/<label>/ (or a run dir with one evaluation)")
-    p.add_argument("--episode", type=int, action="append", help="episode to plot; repeat for several (default: first)")
+    p.add_argument("--episode", type=int, action="append", metavar="E", help=EPISODE_HELP)
     p.add_argument("--steps", type=int, help="plot only the first N prediction steps of each episode")
-    p.add_argument("--label", help="use RUN_DIR/eval/LABEL/")
-    p.add_argument("--out", help="output directory (default: EVAL_DIR/analysis/)")
+    p.add_argument("--label", action="append", metavar="LABEL", help=LABEL_HELP + ", when EVAL_DIR is a run directory")
+    p.add_argument("--out", metavar="DIR", help=OUT_HELP.format("EVAL_DIR"))
     return p
 
 

@@ -43,8 +43,8 @@ def test_command_writes_the_plot_and_csv(tmp_path):
     write_eval(run, "train-h4-step_000100", "snapshots/step_000100.pt", 100, 60.0, [False, True])
     proc = subprocess.run([sys.executable, "-m", "analysis.learning_curve", str(run)], cwd=ROOT, capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
-    assert (run / "learning_curve.png").stat().st_size > 1000
-    rows = list(csv.DictReader(open(run / "learning_curve.csv")))
+    assert (run / "analysis" / "learning_curve.png").stat().st_size > 1000  # <input>/analysis/, as every analysis command
+    rows = list(csv.DictReader(open(run / "analysis" / "learning_curve.csv")))
     assert rows == [{"run": "run-b", "setting": "train-h4", "weights": "snapshots/step_000100.pt", "step": "100",
                      "train_minutes": "1.00", "episodes": "2", "successes": "1", "success_rate": "0.5", "success_se": "0.3536"}]
 
@@ -63,5 +63,14 @@ def test_setting_filter_keeps_the_named_settings_and_names_the_others():
     pts = [learning_curve.Point("r", s, "checkpoint.pt", 10, 1.0, 2, 1) for s in ("train-h4", "ratio_1x-h4")]
     assert [p.setting for p in learning_curve.only_settings(pts, ["train-h4"])] == ["train-h4"]
     assert learning_curve.only_settings(pts, []) == pts
-    with pytest.raises(InputError, match="no evaluation has that setting; the runs have: ratio_1x-h4, train-h4"):
+    with pytest.raises(InputError, match="--label train-h8: no evaluation has that label; the runs have: ratio_1x-h4, train-h4"):
         learning_curve.only_settings(pts, ["train-h8"])
+
+
+def test_label_picks_the_evaluations_as_in_the_other_analysis_commands(tmp_path):
+    run = tmp_path / "run-d"
+    write_eval(run, "train-h4-step_000100", "snapshots/step_000100.pt", 100, 60.0, [False, True])
+    write_eval(run, "ratio_1x-h4-step_000100", "snapshots/step_000100.pt", 100, 60.0, [True, True])
+    assert learning_curve.main([str(run), "--label", "ratio_1x-h4", "--out", str(tmp_path / "o")]) == 0
+    rows = list(csv.DictReader(open(tmp_path / "o" / "learning_curve.csv")))
+    assert [(r["setting"], r["successes"]) for r in rows] == [("ratio_1x-h4", "2")]

@@ -139,6 +139,27 @@ def test_recording_names() -> None:
     assert recording_names([Path("r1/eval/a"), Path("r2/eval/a")]) == ["drift_r1_a.rrd", "drift_r2_a.rrd"]
 
 
+def test_label_and_episode_mean_the_same_in_every_command_and_repeat(tmp_path: Path) -> None:
+    run = tmp_path / "run"
+    make_eval(run, "a")
+    make_eval(run, "b", components=(False, False, False))
+    make_eval(run, "c")
+    out = tmp_path / "out"
+    # two of the three evaluations, two episodes each: rows (a) for episodes 0 and 1, then (b)
+    assert cosine_dynamics.main([str(run), "--label", "a", "--label", "b", "--episode", "0", "--episode", "1",
+                                 "--out", str(out)]) == 0
+    png_ok(out / "cosine_dynamics.png")
+    sources = {line.split(",")[1] for line in (out / "drift_stats.csv").read_text().splitlines()[1:]}
+    assert sources == {str(run / "eval" / "a"), str(run / "eval" / "b")}
+    fig = cosine_dynamics.figure(cosine_dynamics.load_sources(cosine_dynamics.parser().parse_args(
+        [str(run), "--label", "a", "--episode", "1", "--episode", "0"])), [1, 0])
+    panels = [ax.get_title().splitlines()[-1] for ax in fig.axes if ax.get_label() != "<colorbar>"]
+    assert panels == ["(a) episode 1 (failure)", "(a) episode 0 (success)", "(b) all transitions, 2 episode(s)"]
+    assert timing.main([str(run), "--label", "a", "--episode", "1", "--out", str(tmp_path / "t")]) == 0
+    with pytest.raises(InputError, match="timing draws one evaluation; give one --label"):
+        timing.main([str(run), "--label", "a", "--label", "b"])
+
+
 def test_timing_marks_and_figure(tmp_path: Path) -> None:
     d = make_eval(tmp_path / "run")
     lat = load_latency(d)

@@ -117,3 +117,15 @@ def test_failing_expert_stops_with_exit_1(tmp_path, capsys):
     assert "only 0 of 1 episodes succeeded in 2 attempts" in capsys.readouterr().err
     assert not out.exists() and sorted(p.name for p in (tmp_path / "x.hdf5.partial").iterdir()) == [
         "attempt_000000.failed", "attempt_000001.failed", "collect.json"]
+
+
+def test_help_prints_the_usage_without_importing_the_simulator():
+    import subprocess
+    import sys
+
+    code = ("import sys; from unifs.collect.__main__ import main\n"
+            "try:\n    main(['--help'])\nexcept SystemExit:\n    pass\n"
+            "print('robosuite imported' if 'robosuite' in sys.modules else 'no robosuite')")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert proc.stdout.startswith("usage: python -m unifs.collect") and proc.stdout.rstrip().endswith("no robosuite")
+    assert "robosuite" not in proc.stderr and "WARNING" not in proc.stderr

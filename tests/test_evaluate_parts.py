@@ -66,3 +66,19 @@ def test_a_failed_evaluation_leaves_no_eval_directory(tmp_path, monkeypatch):
     with pytest.raises(ModuleNotFoundError):
         runner.evaluate(load_spec(run_dir, ["eval.untrained=true"]), run_dir)
     assert not (run_dir / "eval").exists()
+
+
+def test_snapshots_says_what_it_takes(tmp_path, capsys):
+    from unifs.cli import run_main
+    from unifs.evaluate import snapshots
+
+    with pytest.raises(SystemExit) as stop:
+        run_main(snapshots.main, [str(tmp_path / "nope")])
+    assert stop.value.code == 2 and f"{tmp_path / 'nope'}: does not exist" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as stop:
+        run_main(snapshots.main, [str(tmp_path)])
+    assert stop.value.code == 2 and "not a run directory (no config.yaml)" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        snapshots.main(["--help"])
+    usage = capsys.readouterr().out
+    assert "RUN_DIR     a run directory" in usage and "spec file" not in usage

@@ -54,7 +54,7 @@ def test_bench_command_writes_the_fields(tmp_path, monkeypatch):
     overrides = micro + ["model.image_size=16", "model.dinov2.patch_size=8", "model.siglip.patch_size=8", "task.camera_size=16",
                  "model.llm.hidden_size=32", "model.llm.intermediate_size=64", "model.expert.intermediate_size=64",
                  "train.trajectories_per_batch=1", "data.samples_per_traj=4", "schedule.intervals=[1,1,2,2,4]"]
-    code = bench.main(["experiments/unifs.yaml", *overrides, "--out", str(out), "--warmup", "1", "--steps", "8",
+    code = bench.main(["experiments/unifs.yaml", *overrides, "--json", str(out), "--warmup", "1", "--steps", "8",
                        "--train-repeats", "1", "--positions", "4", "--threads", "1"])
     assert code == 0
     result = json.loads(out.read_text())

@@ -1,6 +1,6 @@
 """Latency of the cached inference engine against the full step, FFR overhead, train/infer exactness.
 
-    python -m unifs.bench experiments/unifs.yaml --out bench.json [--steps N] [--warmup N]
+    python -m unifs.bench experiments/unifs.yaml --json bench.json [--steps N] [--warmup N]
 
 Timing: after warm-up, the cached engine (inference schedule) runs whole cycles, and steps of the
 full engine (every interval 1) are interleaved among them, so both see the same background load.
@@ -11,6 +11,7 @@ paper-size model on CPU takes minutes). cpu_* repeat the statistics on process C
 """
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import platform
@@ -109,7 +110,9 @@ def exactness(policy, episode: Observation) -> float:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = spec_parser("python -m unifs.bench", "Latency, speedup, FFR overhead and exactness of the UniFS engine")
-    parser.add_argument("--out", default="bench.json", help="JSON file to write")
+    parser.add_argument("--json", default="bench.json", metavar="FILE", help="the JSON file to write (default: bench.json)")
+    # --out names an output directory in every other command; the bench writes one file
+    parser.add_argument("--out", help=argparse.SUPPRESS)
     parser.add_argument("--steps", type=int, default=0, help="timed cached steps, rounded up to whole cycles (default: at least 2 cycles and 128 steps)")
     parser.add_argument("--full-steps", type=int, default=0, help="timed full steps per cycle (default: one cycle's worth)")
     parser.add_argument("--warmup", type=int, default=-1, help="untimed steps per engine first (default: one cycle)")
@@ -118,6 +121,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--positions", type=int, default=0, help="temporal batch length for max_abs_diff (default: data.samples_per_traj)")
     parser.add_argument("--threads", type=int, default=0, help="torch CPU threads (default: torch's own choice)")
     args = parser.parse_intermixed_args(argv)
+    if args.out is not None:
+        parser.error(f"--out {args.out}: the bench writes one file, named with --json FILE (--out is an output directory "
+                     "in the other commands)")
     spec = load_spec(args.experiment, args.overrides)
     if args.threads:
         torch.set_num_threads(args.threads)
@@ -163,7 +169,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         result.update(ffr_overhead(policy, spec, device, args.train_repeats))
     result["max_abs_diff"] = exactness(policy, episode[:, :positions].to(device))
     result["exactness_positions"] = positions
-    Path(args.out).write_text(json.dumps(result, indent=1))
+    Path(args.json).write_text(json.dumps(result, indent=1))
     keys = ("full_ms", "mean_ms", "fastest_ms", "slowest_ms", "measured_speedup", "theoretical_speedup",
             "efficiency", "cpu_measured_speedup", "cpu_efficiency", "ffr_overhead", "ffr_overhead_cpu", "sparse_ffr_ratio",
             "max_abs_diff")

@@ -9,14 +9,20 @@ from typing import Callable, Sequence
 from unifs.errors import RunFailed, SpecError
 
 
-def spec_parser(prog: str, description: str, target: str = "EXPERIMENT") -> argparse.ArgumentParser:
+TARGET_HELP = {
+    "EXPERIMENT": "a spec file (experiments/*.yaml, or a bare name such as unifs) or a run directory (its config.yaml)",
+    "RUN_DIR": "a run directory (runs/<training hash>/, holding the config.yaml its training saved)",
+}
+
+
+def spec_parser(prog: str, description: str, target: str = "EXPERIMENT", target_help: str = "") -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog=prog,
         description=description,
         epilog="overrides: a.b=value (YAML value), +a.b=value (add a key the spec does not set), "
-        "group=choice (switch a defaults entry, e.g. schedule=ratio_32x)",
+        "group=choice (switch a defaults entry, e.g. schedule=ratio_32x); they apply left to right",
     )
-    parser.add_argument(target.lower(), metavar=target, help="spec file (experiments/*.yaml) or run directory")
+    parser.add_argument(target.lower(), metavar=target, help=target_help or TARGET_HELP[target])
     parser.add_argument("overrides", nargs="*", help="key=value overrides")
     return parser  # parse with parser.parse_intermixed_args(argv): flags may follow overrides
 

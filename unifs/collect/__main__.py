@@ -13,7 +13,6 @@ from typing import Sequence
 from unifs.cli import INTERRUPTED, run_main, spec_parser, with_default_spec
 from unifs.config import load_spec
 
-from .collector import collect
 from .settings import dataset_path
 
 
@@ -27,6 +26,8 @@ def parse_args(argv: Sequence[str]) -> tuple[str, list[str]]:
 def main(argv: Sequence[str] | None = None) -> int:
     experiment, overrides = parse_args(sys.argv[1:] if argv is None else argv)
     spec = load_spec(experiment, overrides)
+    from .collector import collect  # the simulator, imported only to collect (--help and bad input stay quiet)
+
     try:
         collect(spec)
     except KeyboardInterrupt:

@@ -23,7 +23,9 @@ from unifs.run_dirs import CONFIG, run_dir_of
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = spec_parser("python -m unifs.evaluate", "Closed-loop evaluation of a trained run (RUN_DIR), or of an "
-                         "untrained policy from a spec file (a wiring check).", target="RUN_DIR")
+                         "untrained policy from a spec file (a wiring check).", target="RUN_DIR",
+                         target_help="a run directory (runs/<training hash>/), or a spec file (experiments/*.yaml) to "
+                                     "evaluate an untrained policy: a wiring check")
     args = parser.parse_intermixed_args(argv)
     if Path(args.run_dir).is_dir():
         run_dir = Path(args.run_dir)

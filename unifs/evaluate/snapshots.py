@@ -20,6 +20,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = spec_parser("python -m unifs.evaluate.snapshots", "Evaluate every weight snapshot of a run.", target="RUN_DIR")
     args = parser.parse_intermixed_args(argv)
     run_dir = Path(args.run_dir)
+    if not run_dir.is_dir():
+        raise SpecError(f"{run_dir}: does not exist; give a run directory (runs/<training hash>/, trained with "
+                        "train.snapshot_every=N)")
+    load_eval_spec(run_dir, args.overrides)  # not a run directory, or overrides that change the training: said first
     snapshots = sorted((run_dir / SNAPSHOTS).glob("step_*.pt"))
     if not snapshots:
         raise SpecError(f"{run_dir}: no {SNAPSHOTS}/step_*.pt; train with train.snapshot_every=N to keep snapshots")
