@@ -145,7 +145,16 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--episode", type=int, action="append", metavar="E", help=EPISODE_HELP)
     p.add_argument("--out", metavar="DIR", help=OUT_HELP.format("RUN_OR_EVAL_DIR"))
     p.add_argument("--rerun", action="store_true", help="also write drift.rrd from trace.npz")
-    p.add_argument("--spawn", action="store_true", help="open the recording in the Rerun viewer (implies --rerun)")
+    view = p.add_mutually_exclusive_group()
+    view.add_argument("--spawn", action="store_true", help="open the recording in the Rerun viewer on this display "
+                      "(implies --rerun)")
+    view.add_argument("--serve", action="store_true", help="serve the recording to the Rerun web viewer over HTTP, "
+                      "for a browser here or through an SSH port forward; prints the URL and serves until Ctrl-C "
+                      "(implies --rerun)")
+    p.add_argument("--web-port", type=int, default=9090, metavar="PORT",
+                   help="--serve: the web viewer's HTTP port (default 9090; 0 = any free port)")
+    p.add_argument("--grpc-port", type=int, default=9876, metavar="PORT",
+                   help="--serve: the port the viewer reads the recording from (default 9876; 0 = any free port)")
     return p
 
 
@@ -161,7 +170,7 @@ def write_recordings(sources: list[Source], traces: list[dict], out: Path, spawn
 def main(argv: Sequence[str] | None = None) -> int:
     args = parser().parse_args(argv)
     sources = load_sources(args)
-    rerun = args.rerun or args.spawn
+    rerun = args.rerun or args.spawn or args.serve
     traces = [load_trace(s.path) for s in sources] if rerun else []  # fail before writing anything
     fig = figure(sources, args.episode or [0])
     out = out_dir(args.out, Path(args.input))
@@ -169,6 +178,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     if rerun:
         written += write_recordings(sources, traces, out, args.spawn)
     announce(written)
+    if args.serve:
+        from analysis import drift_rerun
+
+        (web, grpc), streams = drift_rerun.serve(traces, [s.name for s in sources], args.web_port, args.grpc_port)
+        drift_rerun.serve_until_stopped(web, grpc, len(streams))
     return 0
 
 

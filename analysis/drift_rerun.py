@@ -8,18 +8,27 @@ Time line "step" (prediction steps). Entities:
   groups/<g>           1 when layer group g ran at that step, else 0
   latency/ms           that step's latency
   log/groups_ran       a text line per step: which groups ran and how long it took
+
+`serve` sends the same recordings to the Rerun web viewer instead of a file: a gRPC server holds them,
+rerun-sdk's own web viewer is served over HTTP, and any browser that can reach both ports (through an
+SSH port forward from a machine without a display) opens them.
 """
 from __future__ import annotations
 
 import os
 import shutil
+import signal
+import socket
 import subprocess
 import sys
+import threading
 from pathlib import Path
 from typing import Sequence
+from urllib.parse import quote
 
 import numpy as np
 
+from analysis.io import InputError
 from analysis.style import depth_colors
 from unifs.atomic import atomic_path
 
@@ -135,6 +144,71 @@ def open_viewer(path: Path) -> str:
     if exe is None:
         return f"the Rerun viewer is not installed (pip install rerun-sdk); open it later with: rerun {path}"
     if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-        return f"no display to open the Rerun viewer on; copy {path} and run: rerun {path.name}"
+        return (f"no display to open the Rerun viewer on; serve the recording to a browser instead with --serve "
+                f"(works through an SSH port forward), or copy {path} and run: rerun {path.name}")
     subprocess.Popen([exe, str(path)], start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     return f"opened {path} in the Rerun viewer ({exe})"
+
+
+WEB_PORT, GRPC_PORT = 9090, 9876  # rerun's own defaults (`rerun --serve-web`)
+
+
+def free_port(port: int, option: str) -> int:
+    """`port` if nothing listens on it (0: any free port); else an InputError naming the option."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
+        try:
+            sock.bind(("0.0.0.0", port))
+        except OSError:
+            raise InputError(f"{option} {port}: the port is in use (another viewer being served?); pick another "
+                             f"port, or {option} 0 for any free one") from None
+        return sock.getsockname()[1]
+
+
+def viewer_url(web_port: int, grpc_port: int, host: str = "localhost") -> str:
+    """The page to open: the web viewer, told where the recordings are."""
+    return f"http://{host}:{web_port}/?url={quote(f'rerun+http://{host}:{grpc_port}/proxy', safe='')}"
+
+
+def serve(traces: Sequence[dict[str, np.ndarray]], names: Sequence[str], web_port: int = WEB_PORT,
+          grpc_port: int = GRPC_PORT) -> tuple[tuple[int, int], list[rr.RecordingStream]]:
+    """Serve one recording per trace over gRPC on `grpc_port` and the web viewer over HTTP on `web_port`
+    (0: any free port). Returns the (web, gRPC) ports and the recording streams: the servers live as long
+    as the streams (and the process) do."""
+    grpc_port, web_port = free_port(grpc_port, "--grpc-port"), free_port(web_port, "--web-port")
+    streams, url = [], ""
+    for trace, name in zip(traces, names):
+        rec = rr.RecordingStream("unifs_drift", recording_id=f"unifs_drift/{name}")
+        layout = blueprint([str(c) for c in trace["cameras"]])
+        if not url:  # the first recording starts the server; the others send into it
+            url = rec.serve_grpc(grpc_port=grpc_port, default_blueprint=layout)
+        else:
+            rec.connect_grpc(url, default_blueprint=layout)
+        log_series(rec, trace)
+        log_steps(rec, trace)
+        rec.flush()
+        streams.append(rec)
+    try:
+        import rerun.web
+
+        rerun.web.serve_web_viewer(web_port=web_port, open_browser=False, connect_to=url)
+    except RuntimeError as err:
+        raise InputError(f"--web-port {web_port}: the web viewer could not start ({err})") from None
+    return (web_port, grpc_port), streams
+
+
+def serve_until_stopped(web_port: int, grpc_port: int, count: int, stop: threading.Event | None = None) -> None:
+    """Say where to look, then keep the servers up until Ctrl-C or SIGTERM (or `stop`)."""
+    stop = stop or threading.Event()
+    print(f"serving {count} recording(s) to the Rerun web viewer; Ctrl-C stops.\n"
+          f"  open {viewer_url(web_port, grpc_port)}\n"
+          f"  from another machine, forward both ports first: ssh -N -L {web_port}:localhost:{web_port} "
+          f"-L {grpc_port}:localhost:{grpc_port} THIS_HOST", flush=True)
+    previous = signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    try:
+        while not stop.wait(0.5):
+            pass
+    except KeyboardInterrupt:
+        pass
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    print("stopped serving", flush=True)

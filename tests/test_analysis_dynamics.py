@@ -222,3 +222,78 @@ def test_open_viewer_messages(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     assert drift_rerun.open_viewer(path).startswith("no display")
+
+
+def read_grpc_stream(port: int, seconds: float) -> bytes:
+    """What a viewer receives: the gRPC-web stream of the server's ReadMessages (an empty request), for a while."""
+    import http.client
+
+    conn = http.client.HTTPConnection("127.0.0.1", port, timeout=seconds)
+    conn.request("POST", "/rerun.sdk_comms.v1alpha1.MessageProxyService/ReadMessages", body=b"\x00\x00\x00\x00\x00",
+                 headers={"content-type": "application/grpc-web+proto", "x-grpc-web": "1"})
+    response = conn.getresponse()
+    assert response.status == 200 and response.getheader("content-type") == "application/grpc-web+proto"
+    data = b""
+    try:
+        while chunk := response.read1(65536):  # the stream stays open: read until the timeout
+            data += chunk
+    except TimeoutError:
+        pass
+    conn.close()
+    return data
+
+
+def test_serve_gives_the_web_viewer_and_the_recording_over_http(tmp_path: Path) -> None:
+    """--serve as a user runs it: the printed URL's page, the viewer's code, and the recording the viewer
+    reads, all fetched over HTTP; SIGTERM stops it cleanly. (A real browser opening the page:
+    scripts/check-rerun-viewer.py, docs/analysis.md.)"""
+    import re
+    import signal
+    import time
+    import urllib.parse
+    import urllib.request
+
+    make_eval(tmp_path / "run", "unifs")
+    env = {**os.environ, "RERUN_TELEMETRY": "0"}
+    proc = subprocess.Popen([sys.executable, "-m", "analysis.cosine_dynamics", str(tmp_path / "run"), "--serve",
+                             "--web-port", "0", "--grpc-port", "0", "--out", str(tmp_path / "o")], cwd=ROOT, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        lines, url = [], None
+        deadline = time.time() + 240
+        while url is None and time.time() < deadline and (line := proc.stdout.readline()):
+            lines.append(line)
+            if m := re.search(r"open (http://localhost:(\d+)/\?url=(\S+))", line):
+                url, web_port, grpc_url = m.group(1), int(m.group(2)), urllib.parse.unquote(m.group(3))
+        assert url, "".join(lines)
+        grpc_port = int(re.fullmatch(r"rerun\+http://localhost:(\d+)/proxy", grpc_url).group(1))
+        assert (tmp_path / "o" / "drift.rrd").is_file()  # the file is written as with --rerun
+        assert f"ssh -N -L {web_port}:localhost:{web_port} -L {grpc_port}:localhost:{grpc_port}" in "".join(lines + [proc.stdout.readline()])
+        page = urllib.request.urlopen(url, timeout=30).read().decode()
+        assert "re_viewer_bg.wasm" in page and "re_viewer.js" in page
+        with urllib.request.urlopen(f"http://localhost:{web_port}/re_viewer_bg.wasm", timeout=30) as wasm:
+            assert wasm.status == 200 and wasm.read(4) == b"\x00asm"
+        stream = read_grpc_stream(grpc_port, 8.0)
+        assert b"unifs_drift/UniFS (unifs)" in stream  # the recording, by its id
+        for name in (b"agentview", b"robot0_eye_in_hand", b"groups_ran"):  # camera and text-log entities
+            assert name in stream, name
+        proc.send_signal(signal.SIGTERM)
+        out, _ = proc.communicate(timeout=60)
+        assert proc.returncode == 0 and "stopped serving" in out and "Traceback" not in out
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+
+
+def test_serve_refuses_a_port_in_use(tmp_path: Path) -> None:
+    import socket
+
+    from analysis import drift_rerun
+
+    with socket.socket() as taken:
+        taken.bind(("0.0.0.0", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        with pytest.raises(InputError, match=rf"--grpc-port {port}: the port is in use .* or --grpc-port 0 for any free one"):
+            drift_rerun.free_port(port, "--grpc-port")
