@@ -240,3 +240,31 @@ def test_action_fit_measures_correlation_and_shrinkage(demos, tmp_path):
     assert snapshot["weights"] == "snapshots/step_000002.pt" and snapshot["dims"] != report["dims"]  # EMA weights differ
     with pytest.raises(SpecError, match="--demos 0:5: the file has demos 0 to 1"):
         action_fit.main([str(run_dir), str(demos), "--demos", "0:5"])
+
+
+def test_tensorboard_gets_the_training_curves_and_the_snapshots_success(demos, tmp_path):
+    pytest.importorskip("tensorboard")  # the test extra installs it
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    from unifs.evaluate import snapshots
+
+    run_dir = train_run(spec_for(demos, tmp_path / "tb", "train.steps=4", "train.snapshot_every=2", "train.tensorboard=true"))
+    assert snapshots.main([str(run_dir), "eval.episodes=1", "eval.max_steps=8"]) == 0
+    events = EventAccumulator(str(run_dir))
+    events.Reload()
+    tags = events.Tags()["scalars"]
+    for tag in ("train/loss", "train/lr", "train/samples_per_s", "train/step_s", "train/level_0"):
+        assert [e.step for e in events.Scalars(tag)] == [1, 2, 3, 4], tag
+    rows = log_rows(run_dir)
+    assert [round(e.value, 4) for e in events.Scalars("train/loss")] == [round(float(r["loss"]), 4) for r in rows]
+    label = re.sub(r"-step_\d+$", "", next(iter(sorted((run_dir / "eval").iterdir()))).name)
+    success = events.Scalars(f"eval/{label}/success_rate")
+    assert [e.step for e in success] == [2, 4] and all(e.value in (0.0, 1.0) for e in success)
+    assert f"eval/{label}/latency_mean_ms" in tags
+
+
+def test_tensorboard_without_the_package_is_a_clear_error(demos, tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "torch.utils.tensorboard", None)  # as if tensorboard were not installed
+    with pytest.raises(SpecError, match=r"train.tensorboard=true needs the tensorboard package: pip install"):
+        train_run(spec_for(demos, tmp_path / "notb", "train.steps=1", "train.tensorboard=true"))
+    assert not (tmp_path / "notb" / "checkpoint.pt").exists()

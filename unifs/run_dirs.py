@@ -56,6 +56,18 @@ def training_lock(run_dir: Path) -> Iterator[None]:
         handle.close()
 
 
+def tensorboard_writer(run_dir: Path, purge_step: int | None = None):
+    """A TensorBoard SummaryWriter writing events into the run directory (train.tensorboard), so that
+    `tensorboard --logdir runs` shows every run by its training hash. `purge_step`: a resumed training
+    hides the events of the steps it trains again, as train_log.csv drops its rows past the checkpoint."""
+    try:
+        from torch.utils.tensorboard import SummaryWriter
+    except ImportError:
+        raise SpecError("train.tensorboard=true needs the tensorboard package: pip install -e '.[tensorboard]' "
+                        "(or pip install tensorboard)", "train.tensorboard") from None
+    return SummaryWriter(str(run_dir), purge_step=purge_step, flush_secs=10)
+
+
 def snapshot_path(run_dir: Path, step: int) -> Path:
     return run_dir / SNAPSHOTS / f"step_{step:06d}.pt"
 

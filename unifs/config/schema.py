@@ -62,6 +62,11 @@ class TrainConfig:
         0, "steps between kept copies of the evaluation weights (snapshots/step_NNNNNN.pt), for a learning "
         "curve; 0 = none", training=False,
     )
+    tensorboard: bool = knob(
+        False, "also write TensorBoard events into the run directory: loss, learning rate and samples/s at every "
+        "log row, and the success rate of each snapshot python -m unifs.evaluate.snapshots evaluates "
+        "(needs the tensorboard package: pip install -e '.[tensorboard]')", training=False,
+    )
 
 
 @dataclass

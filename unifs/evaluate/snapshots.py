@@ -3,9 +3,14 @@
 Evaluate every kept weight snapshot of a run (RUN_DIR/snapshots/step_*.pt, written when trained with
 train.snapshot_every=N) with the same episodes and overrides, for a learning curve; snapshots whose
 evaluation already exists are skipped. Then plot it: python -m analysis.learning_curve RUN_DIR.
+With train.tensorboard (the run's, or train.tensorboard=true here) each snapshot's success rate and
+mean latency also go to the run's TensorBoard events, at the snapshot's training step
+(tags eval/<label>/success_rate, eval/<label>/latency_mean_ms).
 """
 from __future__ import annotations
 
+import dataclasses
+import json
 from pathlib import Path
 from typing import Sequence
 
@@ -13,7 +18,7 @@ from unifs.cli import run_main, spec_parser
 from unifs.errors import SpecError
 from unifs.evaluate.__main__ import load_eval_spec
 from unifs.evaluate.runner import eval_label, evaluate
-from unifs.run_dirs import SNAPSHOTS
+from unifs.run_dirs import SNAPSHOTS, tensorboard_writer
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -23,18 +28,34 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not run_dir.is_dir():
         raise SpecError(f"{run_dir}: does not exist; give a run directory (runs/<training hash>/, trained with "
                         "train.snapshot_every=N)")
-    load_eval_spec(run_dir, args.overrides)  # not a run directory, or overrides that change the training: said first
+    base = load_eval_spec(run_dir, args.overrides)  # not a run directory, or overrides that change the training: said first
     snapshots = sorted((run_dir / SNAPSHOTS).glob("step_*.pt"))
     if not snapshots:
         raise SpecError(f"{run_dir}: no {SNAPSHOTS}/step_*.pt; train with train.snapshot_every=N to keep snapshots")
-    for path in snapshots:
-        spec = load_eval_spec(run_dir, [*args.overrides, f"eval.weights={SNAPSHOTS}/{path.name}"])
-        done = run_dir / "eval" / eval_label(spec) / "eval.json"
-        if done.is_file():
-            print(f"done already: {done}")
-            continue
-        print(f"wrote {evaluate(spec, run_dir) / 'eval.json'}")
+    events = tensorboard_writer(run_dir) if base.train.tensorboard else None
+    try:
+        for path in snapshots:
+            spec = load_eval_spec(run_dir, [*args.overrides, f"eval.weights={SNAPSHOTS}/{path.name}"])
+            done = run_dir / "eval" / eval_label(spec) / "eval.json"
+            if done.is_file():
+                print(f"done already: {done}")
+            else:
+                evaluate(spec, run_dir)
+                print(f"wrote {done}")
+            if events:
+                log_success(events, spec, json.loads(done.read_text()))
+    finally:
+        if events:
+            events.close()
     return 0
+
+
+def log_success(events, spec, result: dict) -> None:
+    """One evaluation's success rate and mean latency at its snapshot's training step."""
+    label = eval_label(dataclasses.replace(spec, eval=dataclasses.replace(spec.eval, weights="")))  # without -step_N
+    step = int(result["weights"]["step"])
+    events.add_scalar(f"eval/{label}/success_rate", result["success_rate"], step)
+    events.add_scalar(f"eval/{label}/latency_mean_ms", result["latency_ms"]["mean"], step)
 
 
 if __name__ == "__main__":

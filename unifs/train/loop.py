@@ -69,7 +69,7 @@ def train_unlocked(spec: Spec, run_dir: Path, world: World) -> int:
     module: nn.Module = LossOf(policy, spec.train.ffr == "sparse")
     if world.size > 1:
         module = nn.parallel.DistributedDataParallel(module, device_ids=[world.device.index] if world.device.type == "cuda" else None)
-    log = TrainLog(run_dir / TRAIN_LOG, step) if world.is_main else None
+    log = TrainLog(run_dir / TRAIN_LOG, step, spec.train.tensorboard) if world.is_main else None
 
     started = time.perf_counter()
 
@@ -114,6 +114,8 @@ def train_unlocked(spec: Spec, run_dir: Path, world: World) -> int:
         raise
     finally:
         bar.close()
+        if log:
+            log.close()
     if world.is_main:
         atomic_write_json(run_dir / TRAINED, {"step": step, "seconds_this_process": round(time.perf_counter() - started, 1),
                                               "train_seconds": round(train_seconds(), 1)})
