@@ -1,5 +1,5 @@
-# The paper's LIBERO-Spatial run (paper section 4, "Implementation Details"; SPEC sections 2, 5, 9): the
-# SPEC section 2 model (DINOv2-L/14 + SigLIP so400m/14 -> Qwen2.5-0.5B, 24 latents, 24 expert blocks),
+# The paper's LIBERO-Spatial run (paper section 4, "Implementation Details"; docs/method.md §2, §5, §9): the
+# docs/method.md §2 model (DINOv2-L/14 + SigLIP so400m/14 -> Qwen2.5-0.5B, 24 latents, 24 expert blocks),
 # 5 groups at intervals [1, 2, 4, 8, 16], W_max = 128, K' = 16 samples of one trajectory per GPU on
 # 4 GPUs (global batch 64 = 4 trajectories), AdamW at a constant 1e-5, chunks of 8 executed 8 steps.
 #

@@ -1,4 +1,4 @@
-# SPEC section 7 / paper Table 3 at the CPU scale: four component rows on three tasks.
+# docs/method.md §7 / paper Table 3 at the CPU scale: four component rows on three tasks.
 # Every row evaluates on the same episode seeds (eval.seed + i), so rows are paired comparisons.
 name: ablation
 base: experiments/unifs.yaml

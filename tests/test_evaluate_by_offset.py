@@ -36,7 +36,7 @@ def test_lift_offsets_from_real_resets(tmp_path):
     (run_dir / "eval" / "x" / "eval.json").write_text(json.dumps({"per_episode": episodes}))
     assert by_offset.main([str(run_dir / "eval" / "x")]) == 0
     report = json.loads((run_dir / "eval" / "x" / "by_offset.json").read_text())
-    # seed 1003 starts 5.2 cm off in y, seed 1006 0.9 cm (docs/benchmarks.md, session 5)
+    # seed 1003 starts 5.2 cm off in y, seed 1006 0.9 cm (docs/benchmarks.md, the CPU default's failures)
     assert report["offsets_cm"]["1003"][1] == pytest.approx(5.2, abs=0.05)
     assert report["offsets_cm"]["1006"][1] == pytest.approx(-0.9, abs=0.05)
     assert [(r["episodes"], r["successes"]) for r in report["bins"]] == [(1, 1), (0, 0), (0, 0), (1, 0)]

@@ -1,4 +1,4 @@
-"""Group and latent tables from the spec: paper layout (SPEC section 2), LVI, MLS, nesting."""
+"""Group and latent tables from the spec: paper layout (docs/method.md §2), LVI, MLS, nesting."""
 from __future__ import annotations
 
 from pathlib import Path

@@ -1,4 +1,4 @@
-# The paper's architecture (SPEC section 2, paper appendix Table 5): DINOv2-L/14 + SigLIP so400m/14
+# The paper's architecture (docs/method.md §2, paper appendix Table 5): DINOv2-L/14 + SigLIP so400m/14
 # -> projector -> Qwen2.5-0.5B, 24 latent vectors, 24 action-expert blocks, K=5 groups.
 # Group g runs every schedule.intervals[g] steps; with ratio_16x: [1, 2, 4, 8, 16].
 model:

@@ -1,5 +1,5 @@
 # LIBERO-Spatial: 10 tasks x 50 fixed initial states, 220 max steps, 10 uncounted no-op steps first,
-# images turned 180 degrees (SPEC section 9; docs/tasks.md, "LIBERO"). Needs the LIBERO extra
+# images turned 180 degrees (docs/method.md §9; docs/tasks.md, "LIBERO"). Needs the LIBERO extra
 # (make install-libero). Episode i runs task i % 10 from initial state i // 10: 500 = the protocol.
 # Demos: LIBERO's own HDF5 files (data/demo_i/obs/agentview_rgb, eye_in_hand_rgb, ...), 128 px, in
 # LIBERO's download layout under data/libero/; data.path reads one file (one task) at a time.

@@ -9,7 +9,7 @@
 
 `macros_image_convention` is robosuite's: "opencv" = upright rows (unifs files), "opengl" = rows
 bottom-up as MuJoCo renders them (LIBERO's files; also when the attribute is missing). Those are
-turned 180 degrees on reading (rows and columns): the LIBERO protocol's image flip (SPEC section 9),
+turned 180 degrees on reading (rows and columns): the LIBERO protocol's image flip (docs/method.md §9),
 the same turn unifs.envs.libero_env applies to its renders, so training and evaluation match. unifs files add `data` attrs `action_stats` (JSON) and `unifs_collect` (JSON).
 """
 from __future__ import annotations

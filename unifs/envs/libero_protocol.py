@@ -1,4 +1,4 @@
-"""The LIBERO evaluation protocol (SPEC section 9, as OpenVLA and VLA-Adapter run it).
+"""The LIBERO evaluation protocol (docs/method.md §9, as OpenVLA and VLA-Adapter run it).
 
 Each suite has 10 tasks x 50 fixed initial states. Evaluation episode i runs task i % 10 from its
 initial state i // 10: 500 episodes cover every (task, initial state) pair once, and the first
