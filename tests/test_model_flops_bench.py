@@ -64,3 +64,11 @@ def test_bench_command_writes_the_fields(tmp_path, monkeypatch):
     assert len(result["step_ms"]) == 8  # two cycles of 4
     assert result["max_abs_diff"] <= 1e-5
     assert result["groups_ran"][1] == [0, 1]
+
+
+def test_bench_names_its_file_with_json_and_refuses_out(capsys):
+    from unifs import bench
+
+    with pytest.raises(SystemExit) as stop:
+        bench.main(["experiments/unifs.yaml", "--out", "b.json"])
+    assert stop.value.code == 2 and "the bench writes one file, named with --json FILE" in capsys.readouterr().err
