@@ -84,3 +84,41 @@ def test_multi_task_report_gives_each_task_its_rate_and_their_mean():
     assert [e["task"] for e in report["per_episode"]] == [t for t, _ in outcomes]
     lift = eval_report([ClosedLoopEpisode(index=0, seed=1000, success=True)], {"task": "lift"})
     assert lift["per_task"] == {"lift": {"success_rate": 1.0, "episodes": 1}} and lift["mean_task_success_rate"] == 1.0
+
+
+def test_a_failed_evaluation_leaves_no_eval_directory(tmp_path, monkeypatch):
+    """The eval/<label>/ directory appears only once the evaluation writes its results."""
+    from pathlib import Path
+
+    from unifs.errors import SpecError
+    from unifs.evaluate import runner
+    from unifs.run_dirs import claim_run_dir
+
+    root = Path(__file__).resolve().parents[1]
+    run_dir = claim_run_dir(load_spec(root / "experiments/unifs.yaml", ["model=micro", f"run.dir={tmp_path / 'run'}"]))
+    with pytest.raises(SpecError, match="names no file"):  # no such weights: refused before any episode
+        runner.evaluate(load_spec(run_dir, ["eval.weights=snapshots/step_000009.pt"]), run_dir)
+
+    def no_libero(spec, run_dir):
+        raise ModuleNotFoundError("No module named 'libero'")
+
+    monkeypatch.setattr(runner, "run_all", no_libero)  # the simulator fails once the episodes start
+    with pytest.raises(ModuleNotFoundError):
+        runner.evaluate(load_spec(run_dir, ["eval.untrained=true"]), run_dir)
+    assert not (run_dir / "eval").exists()
+
+
+def test_snapshots_says_what_it_takes(tmp_path, capsys):
+    from unifs.cli import run_main
+    from unifs.evaluate import snapshots
+
+    with pytest.raises(SystemExit) as stop:
+        run_main(snapshots.main, [str(tmp_path / "nope")])
+    assert stop.value.code == 2 and f"{tmp_path / 'nope'}: does not exist" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as stop:
+        run_main(snapshots.main, [str(tmp_path)])
+    assert stop.value.code == 2 and "not a run directory (no config.yaml)" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        snapshots.main(["--help"])
+    usage = capsys.readouterr().out
+    assert "RUN_DIR     a run directory" in usage and "spec file" not in usage

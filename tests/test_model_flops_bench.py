@@ -54,7 +54,7 @@ def test_bench_command_writes_the_fields(tmp_path, monkeypatch):
     overrides = micro + ["model.image_size=16", "model.dinov2.patch_size=8", "model.siglip.patch_size=8", "task.camera_size=16",
                  "model.llm.hidden_size=32", "model.llm.intermediate_size=64", "model.expert.intermediate_size=64",
                  "train.trajectories_per_batch=1", "data.samples_per_traj=4", "schedule.intervals=[1,1,2,2,4]"]
-    code = bench.main(["experiments/unifs.yaml", *overrides, "--out", str(out), "--warmup", "1", "--steps", "8",
+    code = bench.main(["experiments/unifs.yaml", *overrides, "--json", str(out), "--warmup", "1", "--steps", "8",
                        "--train-repeats", "1", "--positions", "4", "--threads", "1"])
     assert code == 0
     result = json.loads(out.read_text())
@@ -64,3 +64,11 @@ def test_bench_command_writes_the_fields(tmp_path, monkeypatch):
     assert len(result["step_ms"]) == 8  # two cycles of 4
     assert result["max_abs_diff"] <= 1e-5
     assert result["groups_ran"][1] == [0, 1]
+
+
+def test_bench_names_its_file_with_json_and_refuses_out(capsys):
+    from unifs import bench
+
+    with pytest.raises(SystemExit) as stop:
+        bench.main(["experiments/unifs.yaml", "--out", "b.json"])
+    assert stop.value.code == 2 and "the bench writes one file, named with --json FILE" in capsys.readouterr().err

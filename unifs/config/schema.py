@@ -62,6 +62,11 @@ class TrainConfig:
         0, "steps between kept copies of the evaluation weights (snapshots/step_NNNNNN.pt), for a learning "
         "curve; 0 = none", training=False,
     )
+    tensorboard: bool = knob(
+        False, "also write TensorBoard events into the run directory: loss, learning rate and samples/s at every "
+        "log row, and the success rate of each snapshot python -m unifs.evaluate.snapshots evaluates "
+        "(needs the tensorboard package: pip install -e '.[tensorboard]')", training=False,
+    )
 
 
 CAPTURES = ("none", "compile", "graphs")  # eval.capture; unifs/model/capture.py runs them
@@ -100,8 +105,9 @@ class EvalConfig:
 class RunConfig:
     """Where results go (never part of the training hash)."""
 
-    dir: str = knob("", "run directory; empty = runs/<name>-<training hash>", training=False)
-    name: str = knob("", "run name; empty = the experiment file's stem", training=False)
+    dir: str = knob("", "run directory; empty = runs/<training hash> (shared by every command and sweep)", training=False)
+    name: str = knob("", "a label saved with the run; empty = the experiment file's stem (not part of the directory name)",
+                     training=False)
 
 
 @dataclass
