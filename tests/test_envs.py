@@ -11,7 +11,7 @@ from unifs.envs.experts import SETTLED
 from unifs.envs.gl import choose_gl
 from unifs.errors import SpecError
 
-HORIZON = {"lift": 150, "stack": 250, "swap": 400}
+HORIZON = {"lift": 150, "stack": 250, "swap": 400, "lift_colors": 150}
 _ENVS: dict = {}
 
 
@@ -121,7 +121,7 @@ def test_render_quality_switch():
 
 
 def test_unknown_task_and_camera():
-    with pytest.raises(SpecError, match="unknown task.*lift, stack, swap"):
+    with pytest.raises(SpecError, match="unknown task.*lift, stack, swap, lift_colors, libero_spatial"):
         make_env(TaskConfig(name="juggle"))
     env = env_for("lift")
     env.cfg.cameras = ["agentview", "wristcam"]
@@ -172,3 +172,36 @@ def test_swap_needs_memory():
                 return
         seen.append((red, green, nxt))
     raise AssertionError("no pair of alike scenes with different next cubes in seeds 0-7")
+
+
+def test_lift_colors_tasks_share_one_scene_and_only_the_instruction_differs():
+    """The scene of a seed is the same whatever the selected task; each task's expert lifts its own
+    cube, which `achieved` reports (the others stay on the table); over seeds every colour visits
+    every slot."""
+    env = env_for("lift_colors")
+    assert [env.task_name, env.instruction] == ["lift_red", "lift the red cube"]
+    slots = set()
+    for seed in (0, 1):
+        scenes = []
+        for k, colour in enumerate(("red", "green", "blue")):
+            env.select(k)
+            assert env.instruction == f"lift the {colour} cube" and env.task_name == f"lift_{colour}"
+            env.reset(seed, render=False)
+            scenes.append(env.sim_state())
+            assert env.achieved() is None and not env.success()
+            ep = expert_episode(env, seed, noise=0.05, record=False, grasp_steps=0)
+            assert ep.success and env.achieved() == k, (seed, k, ep.steps)
+            assert [env.raw.lifted(i) for i in range(3)] == [i == k for i in range(3)]
+        assert all(np.array_equal(scenes[0], other) for other in scenes[1:])
+    for seed in range(12):
+        env.reset(seed, render=False)
+        slots.add(env.raw.slots)
+        centres = np.stack([env.raw.cube_pos(i)[:2] for i in range(3)])
+        gaps = [np.linalg.norm(centres[i] - centres[j]) for i in range(3) for j in range(i)]
+        assert min(gaps) > 0.11
+    assert len(slots) >= 4  # colour orders vary (6 in all)
+    env.select(0)
+    with pytest.raises(SpecError, match="suite tasks 0 to 2, not 3"):
+        env.select(3)
+    with pytest.raises(SpecError, match="suite tasks 0 to 0, not 1"):
+        env_for("lift").select(1)

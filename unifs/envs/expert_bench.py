@@ -3,9 +3,11 @@
     python -m unifs.envs.expert_bench task=stack --episodes 100            # expert success (no rendering)
     python -m unifs.envs.expert_bench task=lift --episodes 10 --render-every 8   # eval-style steps/s
 
-Episode i uses seed collect.seed + i and the spec's collect.noise, as collection does. With
---render-every N the expert drives the env and the cameras render only at steps t % N == 0
-(what evaluation does at prediction steps); 0 = no rendering.
+Episode i uses seed collect.seed + i, the spec's collect.noise and collect.grasp_steps, as
+collection does. A suite (task=lift_colors) runs --episodes episodes of every task, on the same
+seeds, and reports each task and the mean. With --render-every N the expert drives the env and
+the cameras render only at steps t % N == 0 (what evaluation does at prediction steps); 0 = no
+rendering.
 """
 from __future__ import annotations
 
@@ -20,17 +22,19 @@ import numpy as np
 
 from unifs.cli import run_main, spec_parser, with_default_spec
 from unifs.config import load_spec
+from unifs.errors import SpecError
 
-from .experts import make_expert
+from .experts import FIXED_GRASP, make_expert
 from .expert_rollout import noisy
 from .factory import make_env
+from .tasks import suite_tasks, task_info
 
 
-def run(env, seed: int, noise: float, render_every: int) -> tuple[bool, int, int]:
+def run(env, seed: int, noise: float, render_every: int, grasp_steps: int = FIXED_GRASP) -> tuple[bool, int, int]:
     """One expert episode; (success, steps, renders)."""
     rng = np.random.default_rng([seed, 1])
     env.reset(seed, render=render_every > 0)
-    expert = make_expert(env)
+    expert = make_expert(env, grasp_steps)
     renders, done, info = int(render_every > 0), False, {"success": False}
     while not done:
         render = render_every > 0 and (env.t + 1) % render_every == 0
@@ -46,25 +50,41 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--render-every", type=int, default=0, help="render cameras every N steps; 0 = never")
     args = parser.parse_args(with_default_spec(sys.argv[1:] if argv is None else argv))
     spec = load_spec(args.experiment, args.overrides)
+    if args.episodes < 1:
+        raise SpecError(f"--episodes {args.episodes}: must be >= 1")
+    if not task_info(spec.task.name).expert:
+        raise SpecError(f"task.name={spec.task.name}: has no scripted expert to measure")
     env = make_env(spec.task)
+    tasks, per_task = suite_tasks(spec.task.name), {}
     successes, steps, renders, lengths = 0, 0, 0, []
     start = time.perf_counter()
-    for i in range(args.episodes):
-        ok, t, r = run(env, spec.collect.seed + i, spec.collect.noise, args.render_every)
-        successes += ok
-        steps += t
-        renders += r
-        lengths.append(t)
+    for k, task in enumerate(tasks):
+        env.select(k)
+        wins, task_lengths = 0, []
+        for i in range(args.episodes):
+            ok, t, r = run(env, spec.collect.seed + i, spec.collect.noise, args.render_every, spec.collect.grasp_steps)
+            wins += ok
+            steps += t
+            renders += r
+            task_lengths.append(t)
+        per_task[task.name] = {"successes": wins, "success_rate": wins / args.episodes,
+                               "mean_steps": float(np.mean(task_lengths))}
+        successes += wins
+        lengths += task_lengths
     wall = time.perf_counter() - start
     env.close()
-    print(json.dumps({
-        "task": spec.task.name, "episodes": args.episodes, "seeds": [spec.collect.seed, spec.collect.seed + args.episodes - 1],
-        "noise": spec.collect.noise, "successes": successes, "success_rate": successes / args.episodes,
-        "mean_steps": float(np.mean(lengths)), "render_every": args.render_every, "renders": renders,
-        "camera_size": spec.task.camera_size, "cameras": spec.task.cameras, "render_quality": spec.task.render_quality,
-        "wall_s": round(wall, 2), "steps_per_s": round(steps / wall, 1), "gl": os.environ.get("MUJOCO_GL"),
-        "cpus": os.cpu_count(), "machine": platform.processor() or platform.machine(),
-    }))
+    total = args.episodes * len(tasks)
+    report = {
+        "task": spec.task.name, "episodes": total, "seeds": [spec.collect.seed, spec.collect.seed + args.episodes - 1],
+        "noise": spec.collect.noise, "grasp_steps": spec.collect.grasp_steps, "successes": successes,
+        "success_rate": successes / total, "mean_steps": float(np.mean(lengths)), "render_every": args.render_every,
+        "renders": renders, "camera_size": spec.task.camera_size, "cameras": spec.task.cameras,
+        "render_quality": spec.task.render_quality, "wall_s": round(wall, 2), "steps_per_s": round(steps / wall, 1),
+        "gl": os.environ.get("MUJOCO_GL"), "cpus": os.cpu_count(), "machine": platform.processor() or platform.machine(),
+    }
+    if len(tasks) > 1:
+        report["per_task"] = per_task
+    print(json.dumps(report))
     return 0
 
 

@@ -4,7 +4,8 @@
     action = expert.act()       # clean (7,) action: [dx dy dz] in [-1, 1], rotation, gripper -1 open / +1 close
 
 Rotation is commanded only where a task needs it (Stack turns the fingers away from a close
-neighbour cube); Lift and Swap send zero rotation.
+neighbour cube); Lift, lift_colors and Swap send zero rotation. A suite's expert does the task its
+env has selected (`env.select(k)`).
 
 Each task is a generator of actions built from three moves: `move` (go to a target point),
 `hold` (keep a point with a gripper command for n steps), and `pick` / `place` made of them.
@@ -106,7 +107,16 @@ def body(env: TaskEnv, body_id: int) -> Point:
 
 
 def lift(env: TaskEnv, grasp_steps: int) -> Actions:
-    cube = body(env, env.raw.cube_body_id)
+    yield from lift_body(env, env.raw.cube_body_id, grasp_steps)
+
+
+def lift_color(env: TaskEnv, grasp_steps: int) -> Actions:
+    """lift_colors: Lift's expert on the cube of the selected task (its neighbours are 11 cm away or more)."""
+    yield from lift_body(env, env.raw.cube_body_ids[env.suite_task], grasp_steps)
+
+
+def lift_body(env: TaskEnv, body_id: int, grasp_steps: int) -> Actions:
+    cube = body(env, body_id)
     yield from pick(env, cube, grasp_steps)
     grasped = env.state()["ee_pos"]
     yield from move(env, lambda: grasped + np.array([0, 0, 0.15]), CLOSE, max_steps=100)
@@ -149,7 +159,8 @@ def swap(env: TaskEnv, grasp_steps: int) -> Actions:
     yield from place(env, np.append(slot_xy(0, raw.start_slot[first]), table_z))
 
 
-SCRIPTS: dict[str, Callable[[TaskEnv, int], Actions]] = {"LiftExpert": lift, "StackExpert": stack, "SwapExpert": swap}
+SCRIPTS: dict[str, Callable[[TaskEnv, int], Actions]] = {"LiftExpert": lift, "StackExpert": stack, "SwapExpert": swap,
+                                                         "LiftColorExpert": lift_color}
 
 
 class Expert:

@@ -8,10 +8,11 @@ from .tasks import task_info
 
 
 def make_env(cfg: TaskConfig, suite_task: int = 0) -> TaskEnv:
-    """The env of `cfg`; for a LIBERO suite, its task number `suite_task` (0-9). One LIBERO env per
-    process: another one made in the same process after close() can render wrong images."""
-    if task_info(cfg.name).suite:
+    """The env of `cfg` playing its suite task `suite_task` (0 for a single task; a robosuite suite's
+    env switches tasks with `select`). One LIBERO env per process, and one task per LIBERO env:
+    another one made in the same process after close() can render wrong images."""
+    if task_info(cfg.name).libero:
         from .libero_env import LiberoEnv  # lazy: needs the LIBERO extra
 
         return LiberoEnv(cfg, suite_task)
-    return TaskEnv(cfg)
+    return TaskEnv(cfg, suite_task)

@@ -17,7 +17,7 @@ import numpy as np
 from unifs.config.task_schema import TaskConfig
 from unifs.errors import SpecError
 
-from .libero_protocol import NOOP_ACTION, WAIT_STEPS, turn_180
+from .libero_protocol import NOOP_ACTION, SUITE_TASKS, WAIT_STEPS, turn_180
 from .libero_setup import prepare_libero
 from .task_env import TaskEnv
 
@@ -51,11 +51,13 @@ class LiberoEnv(TaskEnv):
         self.suite = load_suite(cfg.name)
         if not 0 <= suite_task < self.suite.n_tasks:
             raise SpecError(f"{cfg.name} has tasks 0 to {self.suite.n_tasks - 1}, not {suite_task}")
-        self.suite_task = suite_task
         self.task = self.suite.get_task(suite_task)
+        known = SUITE_TASKS[cfg.name][suite_task]
+        if (self.task.name, self.task.language) != known:
+            raise SpecError(f"{cfg.name} task {suite_task} is {self.task.name!r} ({self.task.language!r}) in the "
+                            f"installed LIBERO, but unifs.envs.libero_protocol.SUITE_TASKS has {known}: update the table")
         self.init_states = np.asarray(self.suite.get_task_init_states(suite_task))
-        super().__init__(cfg)
-        self.instruction = cfg.instruction or self.task.language
+        super().__init__(cfg, suite_task)
 
     def make_raw(self):
         from libero.libero.envs import OffScreenRenderEnv
@@ -68,17 +70,20 @@ class LiberoEnv(TaskEnv):
         )
         return self.wrapper.env  # the robosuite env: step, sim, _check_success, close as in TaskEnv
 
-    @property
-    def task_name(self) -> str:
-        return self.task.name
+    def select(self, k: int) -> None:
+        """A LIBERO env plays the one task it was made for."""
+        if k != self.suite_task:
+            raise ValueError(f"this LIBERO env plays {self.cfg.name} task {self.suite_task}, not {k}: one task per env "
+                             "(and per process)")
+        super().select(k)
 
-    def reset(self, seed: int, render: bool = True, init_state: int = 0) -> dict:
+    def reset(self, seed: int, render: bool = True, init_state: int | None = 0) -> dict:
         """Fixed initial state `init_state` of this task, then WAIT_STEPS uncounted no-op steps.
 
         `seed` decides what the initial state does not: LIBERO places its fixtures (cabinets,
         stoves) with numpy's global generator at every reset.
         """
-        if not 0 <= init_state < len(self.init_states):
+        if init_state is None or not 0 <= init_state < len(self.init_states):
             raise ValueError(f"init_state={init_state}: {self.task.name} has initial states 0 to {len(self.init_states) - 1}")
         self.reseed(seed)
         self.wrapper.reset()

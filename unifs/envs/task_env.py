@@ -3,6 +3,9 @@
 The robosuite env is made with `use_camera_obs=False` and `hard_reset=False`; images come from
 `sim.render` on demand (pixel-identical to robosuite's camera observations) and are turned
 upright. Proprio is eef position (3), eef axis-angle (3), gripper qpos (2), float32.
+
+A suite's env plays one of its tasks at a time (`select(k)`: instruction and success); `achieved()`
+says which of the suite's tasks the scene shows done, whatever the selected one.
 """
 from __future__ import annotations
 
@@ -16,7 +19,7 @@ from robosuite.utils.transform_utils import quat2axisangle
 from unifs.config.task_schema import TaskConfig
 from unifs.errors import SpecError
 
-from . import swap  # noqa: F401  (registers SwapCubes with robosuite)
+from . import cubes, swap  # noqa: F401  (register ThreeCubes and SwapCubes with robosuite)
 from .tasks import task_info
 
 logging.getLogger("robosuite_logs").setLevel(logging.WARNING)
@@ -24,12 +27,14 @@ MAX_SIZE = 480
 
 
 class TaskEnv:
-    """reset(seed) -> obs; step(action, render) -> (obs | None, reward, done, info); observe(); success()."""
+    """reset(seed) -> obs; step(action, render) -> (obs | None, reward, done, info); observe(); success();
+    select(k), achieved() for a suite's tasks."""
 
-    def __init__(self, cfg: TaskConfig):
+    def __init__(self, cfg: TaskConfig, suite_task: int = 0):
         self.cfg = cfg
         self.info = task_info(cfg.name)
-        self.instruction = cfg.instruction or self.info.instruction
+        self.suite_task = self.checked_task(suite_task)
+        self.instruction = self.instruction_of(suite_task)
         if not 8 <= cfg.camera_size <= MAX_SIZE:
             raise SpecError(f"task.camera_size={cfg.camera_size}: must be 8 to {MAX_SIZE} pixels "
                             "(robosuite's offscreen buffer is 640 x 480)")
@@ -46,6 +51,25 @@ class TaskEnv:
             raise
         self.t = 0
         self._obs: dict = {}
+        self.select(suite_task)
+
+    def checked_task(self, k: int) -> int:
+        n = len(self.info.tasks) or 1
+        if not 0 <= k < n:
+            raise SpecError(f"task {self.cfg.name} has suite tasks 0 to {n - 1}, not {k}")
+        return k
+
+    def instruction_of(self, k: int) -> str:
+        """task.instruction when set, else the (suite) task's own."""
+        return self.cfg.instruction or (self.info.tasks[k].instruction if self.info.tasks else self.info.instruction)
+
+    def select(self, k: int) -> None:
+        """Play suite task k from the next reset on: its instruction and its success test (a single
+        task has only k = 0). The scene of a seed stays the same: only the task changes."""
+        self.suite_task = self.checked_task(k)
+        self.instruction = self.instruction_of(k)
+        if hasattr(self.raw, "select_task"):
+            self.raw.select_task(k)
 
     def make_raw(self):
         """The robosuite environment (a subclass builds another kind)."""
@@ -57,7 +81,8 @@ class TaskEnv:
 
     @property
     def task_name(self) -> str:
-        return self.cfg.name
+        """The selected task's name: a suite task's own, else task.name."""
+        return self.info.tasks[self.suite_task].name if self.info.tasks else self.cfg.name
 
     def check_cameras(self) -> None:
         if not self.cfg.cameras:
@@ -67,8 +92,11 @@ class TaskEnv:
             if cam not in names:
                 raise SpecError(f"task.cameras: no camera {cam!r} in task {self.cfg.name}; cameras are: {', '.join(names)}")
 
-    def reset(self, seed: int, render: bool = True) -> dict:
-        """Start the episode of `seed`; the observation has images only with `render`."""
+    def reset(self, seed: int, render: bool = True, init_state: int | None = None) -> dict:
+        """Start the episode of `seed`; the observation has images only with `render`. A robosuite
+        task has no fixed initial states (the seed decides the scene): `init_state` must be None."""
+        if init_state is not None:
+            raise ValueError(f"task {self.cfg.name} has no fixed initial states (init_state={init_state})")
         self.reseed(seed)
         self._obs = self.raw.reset()
         self.t = 0
@@ -98,6 +126,13 @@ class TaskEnv:
 
     def success(self) -> bool:
         return bool(self.raw._check_success())
+
+    def achieved(self) -> int | None:
+        """The suite task the scene shows done now (for lift_colors: the cube lifted), or None; a
+        task that can only tell its own success says the selected task when it succeeds."""
+        if hasattr(self.raw, "achieved_task"):
+            return self.raw.achieved_task()
+        return self.suite_task if self.success() else None
 
     def state(self) -> dict[str, np.ndarray]:
         """Low-dimensional values of the current step (no rendering), as stored in the HDF5 layout."""
