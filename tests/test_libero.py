@@ -10,11 +10,12 @@ import numpy as np
 import pytest
 
 from test_data import write_libero
-from unifs.collect import ensure_dataset
+from unifs.collect import dataset_paths, ensure_dataset, ensure_datasets
 from unifs.config import load_spec
 from unifs.config.task_schema import TaskConfig
 from unifs.data import DemoDataset
-from unifs.envs.libero_protocol import INIT_STATES_PER_TASK, TASKS_PER_SUITE, episode_slot, episodes_by_task
+from unifs.envs import protocol_of
+from unifs.envs.libero_protocol import INIT_STATES_PER_TASK, SUITE_TASKS, TASKS_PER_SUITE, episode_slot
 from unifs.envs.libero_setup import libero_paths, prepare_libero
 from unifs.errors import SpecError
 from unifs.evaluate.__main__ import main as evaluate_main
@@ -74,15 +75,30 @@ def test_episode_indexing_covers_every_task_and_initial_state_once():
     assert {t for t, _ in slots} == set(range(10)) and {s for _, s in slots} == set(range(50))
     assert [episode_slot(i) for i in range(50)][:12] == [(t, 0) for t in range(10)] + [(0, 1), (1, 1)]
     assert sorted(s for t, s in (episode_slot(i) for i in range(50)) if t == 3) == [0, 1, 2, 3, 4]
-    groups = episodes_by_task(list(range(23)))
-    assert list(groups) == list(range(10)) and groups[2] == [2, 12, 22]
+    protocol = protocol_of(TaskConfig(name="libero_goal", horizon=300))
+    slots = protocol.episodes(23, 1000)
+    assert [(s.task, s.init_state, s.seed) for s in slots[11:13]] == [(1, 1, 1011), (2, 1, 1012)]
+    shards = protocol.shards(slots, workers=2)  # one process per task, whatever the workers
+    assert [shard[0].task for shard in shards] == list(range(10)) and [s.index for s in shards[2]] == [2, 12, 22]
+    assert protocol.wait_steps == 10 and protocol.max_steps(0) == 300 and protocol.chance_level is None
+
+
+def test_the_table_of_suite_tasks_is_libero_s_own():
+    """Training maps a suite's files to its tasks without importing LIBERO: by this table."""
+    from unifs.envs.libero_env import load_suite
+
+    for name, tasks in SUITE_TASKS.items():
+        suite = load_suite(name)
+        assert [(suite.get_task(k).name, suite.get_task(k).language) for k in range(suite.n_tasks)] == list(tasks)
 
 
 def test_suite_specs_follow_the_protocol():
     for name, steps in SUITES.items():
         spec = load_spec(ROOT / "experiments/unifs.yaml", [f"task={name}"])
         assert (spec.task.name, spec.task.horizon, spec.task.camera_size) == (name, steps, 128)
-        assert spec.eval.episodes == 500 and spec.data.path.startswith(f"data/libero/{name}/")
+        first = SUITE_TASKS[name][0][0]
+        assert spec.eval.episodes == 500 and dataset_paths(spec)[0] == Path(f"data/libero/{name}/{first}_demo.hdf5")
+        assert len(dataset_paths(spec)) == 10
 
 
 def test_paper_specs_load_with_the_paper_settings():
@@ -106,8 +122,59 @@ def test_config_is_written_before_libero_is_imported(tmp_path, monkeypatch):
 
 def test_no_demo_file_and_no_expert_is_a_clear_error(tmp_path):
     spec = load_spec(ROOT / "experiments/unifs.yaml", ["task=libero_goal", f"data.path={tmp_path}/missing.hdf5"])
-    with pytest.raises(SpecError, match="no scripted expert.*set data.path"):
+    with pytest.raises(SpecError, match="missing.hdf5: no such demo file, and task libero_goal has no scripted expert.*set data.folder"):
         ensure_dataset(spec)
+    folder = write_suite(tmp_path / "goal", "libero_goal", skip=3)
+    spec = load_spec(ROOT / "experiments/unifs.yaml", ["task=libero_goal", f"data.folder={folder}"])
+    with pytest.raises(SpecError, match="goal/open_the_top_drawer_and_put_the_bowl_inside_demo.hdf5: no such demo file"):
+        ensure_datasets(spec)
+
+
+def write_suite(folder: Path, suite: str, skip: int = -1, lengths=(6, 5)) -> Path:
+    """A suite's folder as LIBERO distributes it: <task name>_demo.hdf5 with the task's instruction."""
+    folder.mkdir(parents=True, exist_ok=True)
+    for k, (name, language) in enumerate(SUITE_TASKS[suite]):
+        if k != skip:
+            write_libero(folder / f"{name}_demo.hdf5", list(lengths), size=16, instruction=language, seed=k)
+    return folder
+
+
+def test_a_whole_suite_trains_from_its_folder_each_sample_with_its_own_instruction(tmp_path):
+    """The ten files of a LIBERO suite, in its layout, as one policy: every file's demos with the
+    instruction of its own problem_info (ten different ones), one normaliser, every file in the hash."""
+    import torch
+
+    from unifs.config import training_hash
+    from unifs.model import build_policy
+    from unifs.train.batches import TrainingData
+    from unifs.train.distributed import World
+
+    folder = write_suite(tmp_path / "libero_spatial", "libero_spatial")
+    args = ["task=libero_spatial", *MICRO, f"data.folder={folder}", "task.camera_size=16", "train.steps=2",
+            "train.trajectories_per_batch=4", f"run.dir={tmp_path / 'run'}"]
+    spec = load_spec(ROOT / "experiments/unifs.yaml", args)
+    names = [name for name, _ in SUITE_TASKS["libero_spatial"]]
+    assert dataset_paths(spec) == [folder / f"{n}_demo.hdf5" for n in names]
+    assert training_hash(spec) != training_hash(load_spec(ROOT / "experiments/unifs.yaml", args + [
+        f"data.folder={tmp_path}/other"]))
+    run_dir = claim_run_dir(spec)
+    policy = build_policy(spec)
+    data = TrainingData(spec, run_dir, World(0, 1, torch.device("cpu")), policy.tokenize)
+    assert data.loader.dataset.instructions == [lang for _, lang in SUITE_TASKS["libero_spatial"]]
+    state = json.loads(json.dumps(data.state_dict()))
+    seen = set()
+    for _ in range(4):
+        obs, _ = data.next_batch()
+        data.load_state_dict(state)
+        batch = data.loader.next_batch()  # the same draw, with its trajectories' tasks
+        state = data.state_dict()
+        for b, task in enumerate(batch["tasks"]):
+            expected = policy.tokenize([data.loader.dataset.instructions[task]])[0]
+            assert (obs.text_ids[b] == expected).all()  # every sample of trajectory b, its own instruction
+            seen.add(int(task))
+    assert len(seen) > 1
+    loop.train(spec, run_dir)
+    assert (run_dir / "checkpoint.pt").is_file() and (run_dir / "normalization.json").is_file()
 
 
 def test_training_on_a_libero_file(tmp_path):
@@ -131,10 +198,12 @@ def test_untrained_evaluation_of_a_libero_suite_writes_eval_json(tmp_path):
     assert report["task"] == "libero_object" and report["episodes"] == 1 and report["max_steps"] == 8
     assert report["per_episode"] == [{"episode": 0, "seed": 1000, "success": False, "length": 8, "prediction_steps": 1,
                                       "task": "pick_up_the_alphabet_soup_and_place_it_in_the_basket", "init_state": 0}]
-    assert report["per_task"] == {"pick_up_the_alphabet_soup_and_place_it_in_the_basket": {"success_rate": 0.0, "episodes": 1}}
+    assert report["per_task"] == {"pick_up_the_alphabet_soup_and_place_it_in_the_basket": {
+        "success_rate": 0.0, "se": 0.0, "successes": 0, "episodes": 1}}
     assert report["mean_task_success_rate"] == report["success_rate"] == 0.0
     assert {"rpent-libero", "bddl", "mujoco", "robosuite"} <= set(report["versions"]) and report["seed"] == 1000
     assert report["protocol"]["wait_steps"] == 10 and report["protocol"]["image_turn_degrees"] == 180
+    assert report["protocol"]["tasks"] == [name for name, _ in SUITE_TASKS["libero_object"]]
     assert {"latency_ms", "theoretical_speedup", "schedule", "components", "git_commit"} <= set(report)
     assert {p.name for p in out.iterdir()} >= {"eval.json", "latency.csv", "drift.npz", "trace.npz"}
 

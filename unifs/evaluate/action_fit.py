@@ -84,7 +84,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--weights", default="", help="weights file under RUN_DIR (default: the run's eval.weights)")
     args = parser.parse_args(argv)
     from unifs.data.dataset import DemoDataset
-    from unifs.evaluate.runner import load_trained
+    from unifs.evaluate.weights import load_trained
 
     spec = load_spec(args.run_dir / "config.yaml")
     if args.weights:

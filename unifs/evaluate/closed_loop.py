@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
+from unifs.envs import EpisodeSlot
 from unifs.evaluate.drift import DriftRecorder
 
 
@@ -13,8 +14,10 @@ from unifs.evaluate.drift import DriftRecorder
 class ClosedLoopEpisode:
     index: int
     seed: int
-    task: str = ""  # the env's task (a LIBERO suite's task name)
+    task: str = ""  # the env's task (a suite task's name)
     init_state: int | None = None  # LIBERO's fixed initial state; None for a seeded robosuite task
+    suite_task: int = 0  # the task's index in its suite
+    achieved: int | None = None  # the first suite task the scene showed done (env.achieved()), or None
     success: bool = False
     length: int = 0  # env steps
     steps: list[dict] = field(default_factory=list)  # per prediction step: ms, groups_ran
@@ -24,12 +27,14 @@ class ClosedLoopEpisode:
     chunks: list[np.ndarray] = field(default_factory=list)  # executed (T, D) chunks, if kept
 
 
-def run_episode(env, engine, normalizer, make_observation, *, cameras: list[str], index: int, seed: int,
-                max_steps: int, exec_horizon: int, keep_frames: bool, init_state: int | None = None) -> ClosedLoopEpisode:
-    """Run until success or `max_steps` env steps (a LIBERO env starts from `init_state`)."""
-    ep = ClosedLoopEpisode(index=index, seed=seed, task=env.task_name, init_state=init_state)
+def run_episode(env, engine, normalizer, make_observation, *, cameras: list[str], slot: EpisodeSlot, max_steps: int,
+                exec_horizon: int, keep_frames: bool, until_achieved: bool = False) -> ClosedLoopEpisode:
+    """Run the episode of `slot` (its seed, its initial state; the env has selected its task) until
+    success or `max_steps` env steps; with `until_achieved`, until any task of the suite is done."""
+    ep = ClosedLoopEpisode(index=slot.index, seed=slot.seed, task=env.task_name, init_state=slot.init_state,
+                           suite_task=slot.task)
     drift = DriftRecorder()
-    obs = env.reset(seed) if init_state is None else env.reset(seed, init_state=init_state)
+    obs = env.reset(slot.seed, init_state=slot.init_state)
     engine.reset()
     while ep.length < max_steps and not ep.success:
         with torch.inference_mode():
@@ -41,15 +46,24 @@ def run_episode(env, engine, normalizer, make_observation, *, cameras: list[str]
         if keep_frames:
             ep.frames.append(np.stack([obs[c] for c in cameras]))
             ep.chunks.append(actions)
+        stop = False
         for k in range(exec_horizon):
             last = k == exec_horizon - 1 or ep.length + 1 >= max_steps
             step_obs, _, _, _ = env.step(actions[k], render=last)
             ep.length += 1
+            achieved = env.achieved()
+            if ep.achieved is None:
+                ep.achieved = achieved
             if env.success():
                 ep.success = True
                 break
+            if until_achieved and achieved is not None:
+                stop = True
+                break
             if last:
                 break
+        if stop:
+            break
         obs = step_obs
     ep.drift, ep.drift_layers = drift.rows, drift.names or []
     return ep

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import io
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -72,32 +73,60 @@ def write_video(path: Path, ep: ClosedLoopEpisode) -> None:
     tmp.replace(path)
 
 
-def per_task(episodes: list[ClosedLoopEpisode], default: str) -> dict[str, dict]:
-    """Success per task (one entry for a robosuite task, ten for a LIBERO suite), in first-episode order."""
-    groups: dict[str, list[bool]] = {}
-    for ep in episodes:
-        groups.setdefault(ep.task or default, []).append(bool(ep.success))
-    return {task: {"success_rate": sum(s) / len(s), "episodes": len(s)} for task, s in groups.items()}
+def rate(successes: int, n: int) -> dict:
+    """Success rate with its binomial standard error sqrt(p (1 - p) / n)."""
+    p = successes / n if n else 0.0
+    return {"success_rate": p, "se": math.sqrt(p * (1 - p) / n) if n else 0.0, "successes": successes, "episodes": n}
 
 
-def episode_row(ep: ClosedLoopEpisode) -> dict:
+def per_task(episodes: list[ClosedLoopEpisode], tasks: list[str]) -> dict[str, dict]:
+    """Success per task (± SE, n) in the suite's order (one entry for a single task); tasks without
+    episodes are left out."""
+    out = {}
+    for name in tasks:
+        wins = [bool(ep.success) for ep in episodes if ep.task == name]
+        if wins:
+            out[name] = rate(sum(wins), len(wins))
+    return out
+
+
+def task_mean(tasks: dict[str, dict]) -> tuple[float, float]:
+    """The mean of the tasks' success rates (the paper's per-suite number) and its standard error."""
+    if not tasks:
+        return 0.0, 0.0
+    k = len(tasks)
+    return (sum(t["success_rate"] for t in tasks.values()) / k,
+            math.sqrt(sum(t["se"] ** 2 for t in tasks.values())) / k)
+
+
+def episode_row(ep: ClosedLoopEpisode, suite: bool, tasks: list[str], shared_scenes: bool) -> dict:
     row = {"episode": ep.index, "seed": ep.seed, "success": ep.success, "length": ep.length, "prediction_steps": len(ep.steps)}
+    if suite:
+        row["task"] = ep.task
     if ep.init_state is not None:
-        row.update(task=ep.task, init_state=ep.init_state)
+        row["init_state"] = ep.init_state
+    if shared_scenes:
+        row["achieved"] = None if ep.achieved is None else tasks[ep.achieved]
     return row
 
 
-def eval_report(episodes: list[ClosedLoopEpisode], meta: dict) -> dict:
+def eval_report(episodes: list[ClosedLoopEpisode], meta: dict, tasks: list[str], shared_scenes: bool = False) -> dict:
+    """eval.json: `meta`, then success over episodes and per task (± SE, n), their mean, the episodes
+    and the latency."""
     steps = [s for ep in episodes for s in ep.steps]
     n = len(episodes)
-    tasks = per_task(episodes, meta["task"])
+    per = per_task(episodes, tasks)
+    mean, mean_se = task_mean(per)
+    overall = rate(sum(bool(ep.success) for ep in episodes), n)
     return {
         **meta,
-        "success_rate": sum(bool(ep.success) for ep in episodes) / n if n else 0.0,
-        "mean_task_success_rate": sum(t["success_rate"] for t in tasks.values()) / len(tasks) if tasks else 0.0,
+        "success_rate": overall["success_rate"],
+        "success_rate_se": overall["se"],
+        "mean_task_success_rate": mean,
+        "mean_task_success_rate_se": mean_se,
         "episodes": n,
-        "per_episode": [episode_row(ep) for ep in episodes],
-        "per_task": tasks,
+        "per_episode": [episode_row(ep, len(tasks) > 1, tasks, shared_scenes) for ep in episodes],
+        "per_task": per,
         "latency_ms": latency_summary(steps),
     }
 

@@ -1,0 +1,47 @@
+"""What an evaluation records about where its numbers come from: the code (git commit), the
+software (torch and the simulator's versions, from the task's protocol), the device, and the
+schedule's theoretical speedup (FLOPs counted on an untrained copy of the model)."""
+from __future__ import annotations
+
+import subprocess
+from pathlib import Path
+
+import torch
+
+from unifs.config import Spec
+from unifs.device import pick_device
+from unifs.envs import Protocol
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def git_commit() -> str:
+    """HEAD, with "+dirty" when tracked files differ from it (the code that ran is not that commit)."""
+    try:
+        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=REPO, capture_output=True, text=True, check=True)
+        changed = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=REPO,
+                                 capture_output=True, text=True, check=True)
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown (not a git checkout)"
+    return head.stdout.strip() + ("+dirty" if changed.stdout.strip() else "")
+
+
+def versions(protocol: Protocol) -> dict[str, str]:
+    """torch and the simulator (LIBERO's packages too for a LIBERO suite)."""
+    return {"torch": torch.__version__, **protocol.versions()}
+
+
+def schedule_speedup(spec: Spec, intervals: list[int]) -> float:
+    """Full-step FLOPs over mean FLOPs per step of one cycle, counted on an untrained copy of the model."""
+    from unifs.model import build_policy
+    from unifs.model.flops import example_observation, group_flops, theoretical_speedup, unit_flops
+
+    policy = build_policy(spec)
+    per_group = group_flops(policy, unit_flops(policy, example_observation(policy, cams=len(spec.task.cameras))))
+    return theoretical_speedup(per_group, intervals)
+
+
+def provenance(spec: Spec, protocol: Protocol, intervals: list[int]) -> dict:
+    """The eval.json fields of this module."""
+    return {"theoretical_speedup": schedule_speedup(spec, intervals), "versions": versions(protocol),
+            "git_commit": git_commit(), "device": pick_device(spec.train.device).type}
