@@ -8,12 +8,14 @@
 #       model.dinov2.pretrained_dir=/weights/dinov2-large \
 #       model.siglip.pretrained_dir=/weights/siglip-so400m-patch14-224 \
 #       model.llm.pretrained_dir=/weights/Qwen2.5-0.5B \
-#       data.path=data/libero/libero_goal/<task>_demo.hdf5
+#       data.folder=data/libero/libero_goal
 #   python -m unifs.evaluate runs/paper_libero_goal-<training hash> eval.workers=4
 #
 # Each pretrained_dir is a local Hugging Face checkpoint directory, loaded with from_pretrained
 # (nothing is downloaded); the LLM's also brings its tokenizer. Empty = random initialisation.
-# data.path reads one LIBERO demo file (one task) at a time: docs/tasks.md, "LIBERO".
+# data.folder holds the suite's 10 demo files as LIBERO distributes them (<task name>_demo.hdf5), one
+# policy trains on all of them, each file with its own instruction (docs/tasks.md, "Suites"); add
+# data.task_sampling=balanced to draw every task equally often instead of in proportion to its demos.
 defaults:
   - model: paper
   - task: libero_goal

@@ -259,7 +259,11 @@ def test_shipped_experiments_compose():
 def test_debug_mode_shrinks_training_and_data_and_is_stable_on_reload(tmp_path):
     spec = load_spec(UNIFS, ["train.debug=true"])
     assert (spec.train.steps, spec.collect.episodes, spec.eval.episodes) == (4, 2, 2)
-    assert spec.data.path == "data/lift-debug-64px.hdf5"  # never mixes with the full dataset
+    from unifs.collect import dataset_paths
+
+    assert dataset_paths(spec) == [Path("data/lift-debug-64px.hdf5")]  # never mixes with the full dataset
+    suite = load_spec(UNIFS, ["train.debug=true", "task=lift_colors"])
+    assert dataset_paths(suite) == [Path(f"data/lift_colors-debug-64px/lift_{c}_demo.hdf5") for c in ("red", "green", "blue")]
     write(tmp_path / "config.yaml", dump_spec(spec))
     assert training_hash(load_spec(tmp_path)) == training_hash(spec)
 

@@ -28,20 +28,20 @@ def fake_episode(T: int, seed: int = 0, size: int = 8) -> ExpertEpisode:
                    rewards=np.zeros(T))
 
 
-def write_unifs(path, lengths) -> list[ExpertEpisode]:
-    eps = [fake_episode(T, i) for i, T in enumerate(lengths)]
+def write_unifs(path, lengths, instruction: str = "lift the red cube", seed: int = 0) -> list[ExpertEpisode]:
+    eps = [fake_episode(T, seed + i) for i, T in enumerate(lengths)]
     with h5py.File(path, "w") as f:
         data = f.create_group("data")
         for i, ep in enumerate(eps):
             write_episode(data.create_group(f"demo_{i}"), ep, CAMS)
-        data.attrs["problem_info"] = json.dumps({"language_instruction": "lift the red cube"})
+        data.attrs["problem_info"] = json.dumps({"language_instruction": instruction})
         data.attrs["macros_image_convention"] = UPRIGHT
     return eps
 
 
-def write_libero(path, lengths, size=16) -> list[dict]:
+def write_libero(path, lengths, size=16, instruction: str = "pick up the black bowl", seed: int = 1) -> list[dict]:
     """A file in LIBERO's exact layout (scripts/create_dataset.py): attrs, keys, dtypes, bottom-up images."""
-    rng = np.random.default_rng(1)
+    rng = np.random.default_rng(seed)
     demos = []
     with h5py.File(path, "w") as f:
         data = f.create_group("data")
@@ -50,7 +50,7 @@ def write_libero(path, lengths, size=16) -> list[dict]:
                           env_args=json.dumps({"type": 1, "env_name": "Libero_Tabletop_Manipulation", "env_kwargs": {}}),
                           problem_info=json.dumps({"problem_name": "libero_tabletop_manipulation",
                                                    "domain_name": "robosuite",
-                                                   "language_instruction": "pick up the black bowl"}))
+                                                   "language_instruction": instruction}))
         for i, T in enumerate(lengths):
             g = data.create_group(f"demo_{i}")
             d = {"img": rng.integers(0, 255, (T, size, size, 3), dtype=np.uint8),
@@ -248,3 +248,57 @@ def test_random_shift_moves_each_trajectory_and_camera_as_one():
     assert not np.array_equal(shifted, images)
     assert np.array_equal(random_shift(images, np.random.default_rng(1), pad=2), shifted)  # seeded
     assert random_shift(images, rng, pad=0) is images
+
+
+def files_spec(*extra):
+    from unifs.config import load_spec
+
+    return load_spec("unifs", ["task.camera_size=8", "data.samples_per_traj=4", "train.trajectories_per_batch=1",
+                               "model.chunk_size=4", *extra])
+
+
+def test_several_files_train_as_one_with_each_files_instruction(tmp_path):
+    from unifs.data import DemoFiles, build_loader
+
+    a, b = tmp_path / "a.hdf5", tmp_path / "b.hdf5"
+    eps = write_unifs(a, [12, 9, 15], "lift the red cube") + write_unifs(b, [10], "lift the blue cube", seed=3)
+    loader = build_loader(files_spec("train.trajectories_per_batch=3"), [a, b])
+    ds = loader.dataset
+    assert isinstance(ds, DemoFiles) and ds.lengths == [12, 9, 15, 10] and len(ds) == 4
+    assert ds.instructions == ["lift the red cube", "lift the blue cube"] and [ds.task_of(i) for i in range(4)] == [0, 0, 0, 1]
+    np.testing.assert_array_equal(ds.images(3, np.array([2])), DemoDataset(b, CAMS).images(0, np.array([2])))
+    # one normaliser over the actions of every file
+    both = ActionNormalizer.fit(np.concatenate([e.actions for e in eps]))
+    np.testing.assert_allclose(loader.normalizer.q99, both.q99)
+    assert not np.allclose(load_normalizer(a).q99, both.q99)
+    for _ in range(5):
+        batch = loader.next_batch()
+        assert batch["tasks"].tolist() == [ds.task_of(d) for d in batch["demos"]]
+        assert batch["instruction"] == [ds.instructions[t] for t in batch["tasks"]]
+        d, t = int(batch["demos"][0]), batch["indices"][0]
+        np.testing.assert_allclose(batch["actions"][0, :, 0], both.normalize(eps[d].actions[t]), atol=1e-6)
+    with pytest.raises(SpecError, match="different image shapes.*a.hdf5.*c.hdf5"):
+        c = tmp_path / "c.hdf5"
+        with h5py.File(c, "w") as f:
+            data = f.create_group("data")
+            ep = fake_episode(5, size=12)
+            write_episode(data.create_group("demo_0"), ep, CAMS)
+            data.attrs["problem_info"] = json.dumps({"language_instruction": "x"})
+        build_loader(files_spec(), [a, c])
+
+
+def test_tasks_sampled_by_demos_or_balanced(tmp_path):
+    """Three demos of one task and one of another: by demos, the second task's trajectory comes in a
+    quarter of the batches; balanced, in half of them."""
+    from unifs.data import build_loader
+
+    a, b = tmp_path / "a.hdf5", tmp_path / "b.hdf5"
+    write_unifs(a, [6, 6, 6], "lift the red cube")
+    write_unifs(b, [6], "lift the blue cube", seed=3)
+    share = {}
+    for sampling in ("demos", "balanced"):
+        sampler = build_loader(files_spec(f"data.task_sampling={sampling}"), [a, b]).sampler
+        share[sampling] = np.mean([sampler.sample()[0][0] == 3 for _ in range(2000)])
+    assert abs(share["demos"] - 0.25) < 0.04 and abs(share["balanced"] - 0.5) < 0.04, share
+    one = build_loader(files_spec("data.task_sampling=balanced"), [a]).sampler
+    assert one.p is None  # one file: nothing to balance, the draws of a single-file run are unchanged

@@ -2,14 +2,13 @@
 # images turned 180 degrees (SPEC section 9; docs/tasks.md, "LIBERO"). Needs the LIBERO extra
 # (make install-libero). Episode i runs task i % 10 from initial state i // 10: 500 = the protocol.
 # Demos: LIBERO's own HDF5 files (data/demo_i/obs/agentview_rgb, eye_in_hand_rgb, ...), 128 px, in
-# LIBERO's download layout under data/libero/; data.path reads one file (one task) at a time.
+# LIBERO's download layout: the whole suite trains from its 10 files, data.folder (default
+# data/libero/libero_object)/<task name>_demo.hdf5; data.path=FILE trains on one of them.
 task:
   name: libero_object
   horizon: 280
   camera_size: 128
   cameras: [agentview, robot0_eye_in_hand]
-data:
-  path: data/libero/libero_object/pick_up_the_alphabet_soup_and_place_it_in_the_basket_demo.hdf5
 eval:
   episodes: 500
   exec_horizon: 8

@@ -1,12 +1,15 @@
-"""Collection: scripted-expert demos into the robomimic/LIBERO HDF5 layout, and the demo file of a spec.
+"""Collection: scripted-expert demos into the robomimic/LIBERO HDF5 layout, and the demo files of a spec.
 
-    path = ensure_dataset(spec)       # dataset_path(spec), collected first when missing, then checked
-    python -m unifs.collect EXPERIMENT [overrides...]
+    paths = ensure_datasets(spec)     # dataset_paths(spec): one file, data.paths, or a suite's folder;
+                                      # collected first when missing, then checked
+    python -m unifs.collect EXPERIMENT [overrides...]   # a suite: one file per task
 
-The simulator (unifs.envs) is imported only when a collection runs (unifs.collect.collector), so
-finding and checking a spec's demo file stays light.
+The simulator (robosuite) is imported only when a collection runs (unifs.collect.collector), so
+finding and checking a spec's demo files stays light (the task registry needs no simulator).
 """
-from .ensure import check_dataset, ensure_dataset
-from .settings import check_collect_settings, collect_settings, dataset_path, fingerprint
+from .ensure import check_dataset, ensure_dataset, ensure_datasets
+from .settings import (DemoFile, check_collect_settings, collect_settings, dataset_path, dataset_paths, demo_files,
+                       fingerprint)
 
-__all__ = ["check_collect_settings", "check_dataset", "collect_settings", "dataset_path", "ensure_dataset", "fingerprint"]
+__all__ = ["DemoFile", "check_collect_settings", "check_dataset", "collect_settings", "dataset_path", "dataset_paths",
+           "demo_files", "ensure_dataset", "ensure_datasets", "fingerprint"]

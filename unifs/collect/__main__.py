@@ -2,6 +2,7 @@
 
     python -m unifs.collect experiments/unifs.yaml collect.episodes=100
     python -m unifs.collect task=lift collect.episodes=100 collect.out=data/lift.hdf5   (base spec: experiments/unifs.yaml)
+    python -m unifs.collect task=lift_colors collect.workers=2     # a suite: <data.folder>/<task>_demo.hdf5 per task
 
 An interrupted collection resumes where it stopped (unifs.collect.collector).
 """
@@ -14,7 +15,7 @@ from unifs.cli import INTERRUPTED, run_main, spec_parser, with_default_spec
 from unifs.config import load_spec
 
 from .collector import collect
-from .settings import dataset_path
+from .settings import dataset_paths
 
 
 def parse_args(argv: Sequence[str]) -> tuple[str, list[str]]:
@@ -30,8 +31,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         collect(spec)
     except KeyboardInterrupt:
-        print(f"\ninterrupted: finished demos are kept in {dataset_path(spec)}.partial; "
-              "run the same command again to resume", file=sys.stderr)
+        partial = next((f"{p}.partial" for p in dataset_paths(spec) if not p.exists()), "<file>.partial")
+        print(f"\ninterrupted: finished demos are kept in {partial}; run the same command again to resume",
+              file=sys.stderr)
         return INTERRUPTED
     return 0
 

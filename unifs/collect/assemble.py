@@ -18,7 +18,8 @@ from .partial import Partial
 from .settings import collect_settings
 
 
-def finalize(out: Path, partial: Partial, attempts: list[int], spec: Spec, instruction: str, env: TaskEnv) -> None:
+def finalize(out: Path, partial: Partial, attempts: list[int], spec: Spec, instruction: str, env: TaskEnv,
+             suite_task: str = "") -> None:
     """Assemble the demos of `attempts` (in order) into `out`, atomically, then drop the partial folder."""
     with atomic_path(out) as tmp, h5py.File(tmp, "w") as f:
         data = f.create_group("data")
@@ -28,14 +29,16 @@ def finalize(out: Path, partial: Partial, attempts: list[int], spec: Spec, instr
                 src.copy(src["demo"], data, name=f"demo_{k}")
                 actions.append(src["demo/actions"][()])
         stats = ActionNormalizer.fit(np.concatenate(actions))
-        data.attrs.update(dataset_attrs(spec, instruction, env, sum(len(a) for a in actions), stats))
+        data.attrs.update(dataset_attrs(spec, instruction, env, sum(len(a) for a in actions), stats, suite_task))
     shutil.rmtree(partial.dir)
 
 
-def dataset_attrs(spec: Spec, instruction: str, env: TaskEnv, total: int, stats: ActionNormalizer) -> dict:
+def dataset_attrs(spec: Spec, instruction: str, env: TaskEnv, total: int, stats: ActionNormalizer,
+                  suite_task: str = "") -> dict:
+    """The `data` attributes; a suite task's file names it as its problem (and in unifs_collect)."""
     env_kwargs = {**env.env_kwargs, "camera_names": spec.task.cameras, "camera_heights": spec.task.camera_size,
                   "camera_widths": spec.task.camera_size, "controller": "BASIC (arm OSC_POSE delta, GRIP)"}
-    problem = {"problem_name": spec.task.name, "domain_name": "unifs", "language_instruction": instruction}
+    problem = {"problem_name": suite_task or spec.task.name, "domain_name": "unifs", "language_instruction": instruction}
     return {
         "env_name": env.info.env_name,
         "problem_info": json.dumps(problem),
@@ -45,5 +48,5 @@ def dataset_attrs(spec: Spec, instruction: str, env: TaskEnv, total: int, stats:
         "tag": "unifs",
         "macros_image_convention": UPRIGHT,
         "action_stats": json.dumps(stats.to_dict()),
-        "unifs_collect": json.dumps(collect_settings(spec)),
+        "unifs_collect": json.dumps(collect_settings(spec, suite_task)),
     }

@@ -38,8 +38,8 @@ def run_attempt(env: TaskEnv, spec: Spec, partial: Partial, i: int) -> bool:
 _WORKER: dict = {}
 
 
-def _init_worker(spec: Spec, partial: Partial) -> None:
-    _WORKER.update(env=make_env(spec.task), spec=spec, partial=partial)
+def _init_worker(spec: Spec, partial: Partial, suite_task: int) -> None:
+    _WORKER.update(env=make_env(spec.task, suite_task), spec=spec, partial=partial)
 
 
 def _worker_attempt(i: int) -> bool:
@@ -47,14 +47,16 @@ def _worker_attempt(i: int) -> bool:
 
 
 def ordered_results(known: dict[int, bool], run: Callable[[int], bool], limit: int, workers: int,
-                    spec: Spec, partial: Partial) -> Iterator[tuple[int, bool]]:
-    """(i, success) for i = 0, 1, ... < limit in order; finished attempts are not rerun."""
+                    spec: Spec, partial: Partial, suite_task: int = 0) -> Iterator[tuple[int, bool]]:
+    """(i, success) for i = 0, 1, ... < limit in order; finished attempts are not rerun (workers play
+    suite task `suite_task`)."""
     if workers <= 1:
         for i in range(limit):
             yield i, known[i] if i in known else run(i)
         return
     ctx = multiprocessing.get_context("spawn")  # no GL or MuJoCo state inherited by the workers
-    pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker, initargs=(spec, partial))
+    pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker,
+                               initargs=(spec, partial, suite_task))
     futures: dict[int, Future] = {}
     submitted = 0
     try:

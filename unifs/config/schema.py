@@ -127,6 +127,18 @@ class Spec:
         for key, value in positive.items():
             if value < 1:
                 raise SpecError(f"{key}={value}: must be >= 1", key)
+        if self.data.task_sampling not in ("demos", "balanced"):
+            raise SpecError(f"data.task_sampling={self.data.task_sampling!r}: expected demos or balanced",
+                            "data.task_sampling")
+        demo_sources = [k for k in ("path", "paths", "folder") if getattr(self.data, k)]
+        if len(demo_sources) > 1:
+            raise SpecError(f"data.{demo_sources[0]} and data.{demo_sources[1]} are both set; the demos come from one of "
+                            "data.path (one file), data.paths (a list of files) or data.folder (a suite's folder)",
+                            f"data.{demo_sources[1]}")
+        if self.collect.out and (self.data.paths or self.data.folder):
+            raise SpecError(f"collect.out={self.collect.out!r} names one file, but the demos are several "
+                            f"(data.{demo_sources[0]}); a suite collects one file per task into data.folder",
+                            "collect.out")
         if self.data.path and self.collect.out and self.data.path != self.collect.out:
             raise SpecError(f"data.path={self.data.path!r} and collect.out={self.collect.out!r} name different files; "
                             "demos are collected into and trained from one file: set only one", "collect.out")
@@ -141,15 +153,14 @@ class Spec:
             raise SpecError(f"eval.exec_horizon={self.eval.exec_horizon} exceeds model.chunk_size={self.model.chunk_size}", "eval.exec_horizon")
 
     def apply_debug(self) -> None:
-        """`train.debug=true`: a few steps on a two-demo dataset of its own (idempotent)."""
+        """`train.debug=true`: a few steps on two demos (per task) of their own (idempotent)."""
         if not self.train.debug:
             return
         self.train.steps = min(self.train.steps, 4)
         self.train.warmup_steps = min(self.train.warmup_steps, 1)
         self.train.log_every, self.train.checkpoint_every = 1, 2
         self.collect.episodes = min(self.collect.episodes, 2)
-        self.data.path = self.data.path or self.collect.out or f"data/{self.task.name}-debug-{self.task.camera_size}px.hdf5"
-        self.eval.episodes = min(self.eval.episodes, 2)
+        self.eval.episodes = min(self.eval.episodes, 2)  # the demos: data/<task>-debug-<px>px(.hdf5) (unifs.collect)
 
     def inference_intervals(self) -> list[int]:
         """Intervals the inference engine uses: eval's if set, else training's (all 1 without FSA)."""

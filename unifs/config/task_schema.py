@@ -10,7 +10,8 @@ from .fields import knob
 class TaskConfig:
     """The simulated task."""
 
-    name: str = knob("lift", "task id: lift | stack | swap (memory task)")
+    name: str = knob("lift", "task id: lift | stack | swap (memory task) | lift_colors (language suite of 3 tasks) | "
+                             "libero_spatial | libero_object | libero_goal | libero_10 (suites of 10)")
     instruction: str = knob("", "language instruction; empty = the task's own")
     cameras: list[str] = knob(["agentview", "robot0_eye_in_hand"], "robosuite camera names, third-person first")
     camera_size: int = knob(64, "rendered image side in pixels (stored in demos)")
@@ -23,8 +24,22 @@ class TaskConfig:
 class DataConfig:
     """Demonstrations and the temporal batch sampler (paper Algorithm 1)."""
 
-    path: str = knob("", "HDF5 file of demos; empty = collect.out, else data/<task.name>-<collect digest>.hdf5")
-    num_demos: int = knob(0, "demos to use (the first N); 0 = all in the file")
+    path: str = knob("", "HDF5 file of demos (one file, one instruction); empty = collect.out, else "
+                     "data/<task.name>-<collect digest>.hdf5; a suite: data.folder")
+    paths: list[str] = knob(
+        [], "HDF5 demo files trained as one policy, one per task, each with the instruction of its own problem_info; "
+        "empty = data.folder (a suite) or data.path", neutral=[],
+    )
+    folder: str = knob(
+        "", "a suite's demo folder, one file per suite task named as LIBERO distributes them "
+        "(<task name>_demo.hdf5); empty = data/libero/<task.name> (LIBERO) or data/<task.name>-<collect digest> "
+        "(collected)", neutral="",
+    )
+    task_sampling: str = knob(
+        "demos", "with several demo files: demos (every demo equally likely: tasks in proportion to their demos) | "
+        "balanced (every file equally likely, then one of its demos)", neutral="demos",
+    )
+    num_demos: int = knob(0, "demos to use (the first N, of each file); 0 = all in the file")
     window: int = knob(128, "W_max: temporal window in env steps")
     samples_per_traj: int = knob(16, "K': sorted samples drawn per trajectory window")
     shift_pixels: int = knob(
@@ -40,7 +55,8 @@ class CollectConfig:
     """Scripted-expert demonstration collection."""
 
     episodes: int = knob(100, "successful demos to collect")
-    out: str = knob("", "output HDF5; empty = data.path, else data/<task.name>-<collect digest>.hdf5")
+    out: str = knob("", "output HDF5; empty = data.path, else data/<task.name>-<collect digest>.hdf5 (a suite "
+                        "collects into data.folder)")
     noise: float = knob(0.05, "std of Gaussian noise on executed translation (labels stay clean)")
     seed: int = knob(0, "seed of the first attempt (attempt i uses seed + i; keep clear of eval.seed)")
     steps_after_success: int = knob(

@@ -1,19 +1,34 @@
-"""A spec's temporal-batch loader over a demo file, and the file's action normaliser."""
+"""A spec's temporal-batch loader over its demo files, and their action normaliser."""
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Sequence
 
 import numpy as np
 
+from unifs.errors import SpecError
+
 from .dataset import DemoDataset
+from .files import DemoFiles, open_files
 from .layout import json_attr, open_demo_file
 from .loader import TemporalBatchLoader
 from .normalize import ActionNormalizer
 from .sampler import TemporalBatchSampler
 
+Paths = str | Path | Sequence[str | Path]
 
-def load_normalizer(path: str | Path) -> ActionNormalizer:
-    """The file's stored action statistics, or statistics computed from its actions (LIBERO files)."""
+
+def as_paths(paths: Paths) -> list[Path]:
+    return [Path(paths)] if isinstance(paths, (str, Path)) else [Path(p) for p in paths]
+
+
+def load_normalizer(paths: Paths) -> ActionNormalizer:
+    """One file: its stored action statistics, or statistics computed from its actions (LIBERO files).
+    Several files: statistics of all their demos' actions together (one normaliser for all tasks)."""
+    paths = as_paths(paths)
+    if len(paths) > 1:
+        return ActionNormalizer.fit(np.concatenate([a for p in paths for a in DemoDataset(p, [], 0).actions]))
+    (path,) = paths
     with open_demo_file(path) as f:
         stored = json_attr(f["data"], "action_stats", str(path))
     if stored is not None:
@@ -21,11 +36,26 @@ def load_normalizer(path: str | Path) -> ActionNormalizer:
     return ActionNormalizer.fit(np.concatenate(DemoDataset(path, [], 0).actions))
 
 
-def build_loader(spec, path: str | Path, seed: int | None = None) -> TemporalBatchLoader:
-    """Temporal-batch loader of `spec` over the demo file `path`: dataset, normaliser, sampler
-    (seeded by train.seed)."""
-    path = Path(path)
-    ds = DemoDataset(path, spec.task.cameras, spec.data.num_demos, spec.data.cache_images_mb)
+def trajectory_weights(dataset: DemoDataset | DemoFiles, sampling: str) -> list[float] | None:
+    """data.task_sampling: demos -> None (every demo equally likely: tasks in proportion to their demos);
+    balanced -> every file equally likely, then one of its demos uniformly."""
+    if sampling == "demos" or not isinstance(dataset, DemoFiles):
+        return None
+    if sampling != "balanced":
+        raise SpecError(f"data.task_sampling={sampling!r}: expected demos or balanced", "data.task_sampling")
+    per_file = dataset.demos_per_file()
+    return [1.0 / (len(per_file) * per_file[f]) for f in dataset.file_of]
+
+
+def build_loader(spec, paths: Paths, seed: int | None = None) -> TemporalBatchLoader:
+    """Temporal-batch loader of `spec` over its demo file(s) `paths`: dataset (one file, or several as
+    one, each with its instruction), one normaliser over all of them, sampler (seeded by train.seed)."""
+    paths = as_paths(paths)
+    if len(paths) == 1:
+        ds = DemoDataset(paths[0], spec.task.cameras, spec.data.num_demos, spec.data.cache_images_mb)
+    else:
+        ds = open_files(paths, spec.task.cameras, spec.data.num_demos, spec.data.cache_images_mb)
     sampler = TemporalBatchSampler(ds.lengths, spec.data.window, spec.data.samples_per_traj,
-                                   spec.train.trajectories_per_batch, spec.train.seed if seed is None else seed)
-    return TemporalBatchLoader(ds, sampler, load_normalizer(path), spec.model.chunk_size, spec.data.shift_pixels)
+                                   spec.train.trajectories_per_batch, spec.train.seed if seed is None else seed,
+                                   weights=trajectory_weights(ds, spec.data.task_sampling))
+    return TemporalBatchLoader(ds, sampler, load_normalizer(paths), spec.model.chunk_size, spec.data.shift_pixels)

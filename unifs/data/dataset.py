@@ -38,10 +38,24 @@ class DemoDataset:
         self._pid = -1
         self._cache: list[np.ndarray] | None = None
         if cache_images_mb > 0 and self.image_bytes() <= cache_images_mb * 2**20:
+            self.cache_images()
+
+    def cache_images(self) -> None:
+        """Read every image into memory once (later reads come from there)."""
+        if self._cache is None:
             self._cache = [self._read_all_images(i) for i in range(len(self))]
 
     def __len__(self) -> int:
         return len(self.names)
+
+    @property
+    def instructions(self) -> list[str]:
+        """The instruction of each task (one file: one task)."""
+        return [self.instruction]
+
+    def task_of(self, i: int) -> int:
+        """The task of trajectory i: its index in `instructions`."""
+        return 0
 
     def image_bytes(self) -> int:
         return sum(self.lengths) * len(self.image_keys) * int(np.prod(self.image_shape))

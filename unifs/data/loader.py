@@ -1,10 +1,11 @@
-"""Temporal batches from a DemoDataset: images, proprio, normalised action chunks, instruction.
+"""Temporal batches from a DemoDataset (or DemoFiles): images, proprio, normalised action chunks, the
+instruction of each trajectory.
 
     batch = loader.next_batch()
     batch["images"]      uint8   (B, K', n_cams, H, W, 3)
     batch["proprio"]     float32 (B, K', 8)
     batch["actions"]     float32 (B, K', chunk, 7), normalised
-    batch["instruction"] list[str] (B)
+    batch["instruction"] list[str] (B), each trajectory's;  batch["tasks"] int64 (B,) its index in dataset.instructions
     batch["indices"]     int64   (B, K') step of each sample;  batch["demos"] int64 (B,)
 """
 from __future__ import annotations
@@ -15,12 +16,13 @@ import numpy as np
 
 from .augment import random_shift
 from .dataset import DemoDataset
+from .files import DemoFiles
 from .normalize import ActionNormalizer
 from .sampler import TemporalBatchSampler
 
 
 class TemporalBatchLoader:
-    def __init__(self, dataset: DemoDataset, sampler: TemporalBatchSampler, normalizer: ActionNormalizer,
+    def __init__(self, dataset: DemoDataset | DemoFiles, sampler: TemporalBatchSampler, normalizer: ActionNormalizer,
                  chunk_size: int, shift_pixels: int = 0):
         if sampler.lengths != dataset.lengths:
             raise ValueError("the sampler was built for other trajectories than the dataset holds")
@@ -45,7 +47,8 @@ class TemporalBatchLoader:
             "images": random_shift(images, offsets_rng, self.shift_pixels) if self.shift_pixels else images,
             "proprio": np.stack([ds.proprio(d, s) for d, s in zip(demos, steps)]),
             "actions": self.normalizer.normalize(chunks),
-            "instruction": [ds.instruction] * len(demos),
+            "instruction": [ds.instructions[ds.task_of(d)] for d in demos],
+            "tasks": np.array([ds.task_of(d) for d in demos], dtype=np.int64),
             "indices": steps.astype(np.int64),
             "demos": demos.astype(np.int64),
         }

@@ -2,7 +2,8 @@
 
 For each trajectory of the batch (length T): W = min(T, W_max); a window start uniform in
 [0, T - W]; K' sorted steps drawn without replacement from the window; when the window is
-shorter than K', all its steps are taken and the last one is repeated to K'.
+shorter than K', all its steps are taken and the last one is repeated to K'. Trajectories are drawn
+uniformly, or with `weights` (one per trajectory: a suite's files balanced, unifs.data.build).
 """
 from __future__ import annotations
 
@@ -36,19 +37,26 @@ class TemporalBatchSampler:
     samples_per_traj: int
     trajectories_per_batch: int
     seed: int = 0
+    weights: list[float] | None = None  # relative probability of each trajectory; None = uniform
 
     def __post_init__(self) -> None:
         if not self.lengths or min(self.lengths) < 1:
             raise ValueError("every trajectory needs at least one step")
         if min(self.window, self.samples_per_traj, self.trajectories_per_batch) < 1:
             raise ValueError("window, samples_per_traj and trajectories_per_batch must be >= 1")
+        self.p = None
+        if self.weights is not None:
+            w = np.asarray(self.weights, dtype=np.float64)
+            if w.shape != (len(self.lengths),) or (w < 0).any() or w.sum() <= 0:
+                raise ValueError("weights must be one non-negative number per trajectory, not all 0")
+            self.p = w / w.sum()
         self.rng = np.random.default_rng(self.seed)
         self.batches = 0
 
     def sample(self) -> tuple[np.ndarray, np.ndarray]:
         """(B,) trajectory ids (distinct when there are enough) and (B, K') sorted step indices."""
         n, b = len(self.lengths), self.trajectories_per_batch
-        trajs = self.rng.choice(n, size=b, replace=b > n)
+        trajs = self.rng.choice(n, size=b, replace=b > n, p=self.p)
         steps = np.stack([temporal_indices(self.rng, self.lengths[t], self.window, self.samples_per_traj) for t in trajs])
         self.batches += 1
         return trajs, steps

@@ -1,7 +1,9 @@
 """Training data of this process: temporal batches as (Observation, normalised chunk targets).
 
 The sampler draws the *global* batch (identical on every process, same seed); each process reads
-only its own slice of trajectories, so the global batch is the same whatever the world size.
+only its own slice of trajectories, so the global batch is the same whatever the world size. The
+demos are the spec's files (one, or one per task of a suite); each sample carries the token ids of
+its own trajectory's instruction.
 """
 from __future__ import annotations
 
@@ -10,7 +12,7 @@ from typing import Callable
 
 import torch
 
-from unifs.collect import dataset_path, ensure_dataset
+from unifs.collect import dataset_paths, ensure_datasets
 from unifs.config import Spec
 from unifs.data import build_loader
 from unifs.errors import SpecError
@@ -26,21 +28,22 @@ class TrainingData:
             raise SpecError(f"train.trajectories_per_batch={spec.train.trajectories_per_batch} does not split "
                             f"evenly over {world.size} processes", "train.trajectories_per_batch")
         if world.is_main:
-            ensure_dataset(spec)  # collects the demos first when the file is missing
+            ensure_datasets(spec)  # collects the demos first when a file is missing
         barrier(world)
-        self.loader = build_loader(spec, dataset_path(spec))
+        self.loader = build_loader(spec, dataset_paths(spec))
         if world.is_main:
             self.loader.normalizer.save(run_dir / NORMALIZATION)
         self.part = slice(world.rank * per, (world.rank + 1) * per)
-        self.text_ids = tokenize([self.loader.dataset.instruction])[0]
+        self.text_ids = tokenize(self.loader.dataset.instructions)  # (tasks, L): row t for a trajectory of task t
         self.device = world.device
         self.global_batch_size = spec.train.trajectories_per_batch * spec.data.samples_per_traj
 
     def next_batch(self) -> tuple[Observation, torch.Tensor]:
         batch = self.loader.next_batch(self.part)
         b, k = batch["indices"].shape
+        text_ids = self.text_ids[torch.from_numpy(batch["tasks"])]  # (b, L)
         obs = Observation(torch.from_numpy(batch["images"]), torch.from_numpy(batch["proprio"]),
-                          self.text_ids.expand(b, k, -1).contiguous())
+                          text_ids[:, None].expand(b, k, -1).contiguous())
         return obs.to(self.device), torch.from_numpy(batch["actions"]).to(self.device)
 
     def state_dict(self) -> dict:
