@@ -1,9 +1,11 @@
-"""python -m analysis.ablation_table SWEEP_OUT_DIR [--out DIR]
+"""python -m analysis.ablation_table SWEEP_OUT_DIR [--out DIR] [--suite-means]
 
 The component ablation as paper Table 3: one row per component row of the sweep (FSA/LVI/MLS marks),
 success rate (%) per task, average success over tasks, average latency (ms); mean ± standard error
 over training seeds where a cell has several; the best value of each column in bold (highest success,
-lowest latency, compared as printed). Reads results.csv; writes ablation.md and ablation.tex.
+lowest latency, compared as printed). A suite (lift_colors, a LIBERO suite) gets one column per task
+and its mean over them, the paper's Table 1 number (--suite-means: only the mean); the average counts
+a suite once, by its mean. Reads results.csv; writes ablation.md and ablation.tex.
 """
 from __future__ import annotations
 
@@ -18,14 +20,23 @@ from unifs.atomic import atomic_write_text
 TASK_NAMES = {"libero_spatial": "Spatial", "libero_object": "Object", "libero_goal": "Goal", "libero_10": "Long",
               "libero_90": "LIBERO-90"}
 NA = "n/a"
+LONG_NAME = 20  # suite task names longer than this are shown as "<suite> <number>"
+
+
+@dataclass
+class Column:
+    key: str                                  # the task, or "task/suite task"
+    header: str
+    task: str
+    suite_task: str | None = None             # None: the task's success (a suite's mean over its tasks)
 
 
 @dataclass
 class Row:
     label: str
     marks: tuple[bool, bool, bool]            # fsa, lvi, mls
-    success: dict[str, Estimate | None]       # task -> success % over seeds
-    avg_success: Estimate | None              # per seed: mean over its tasks
+    success: dict[str, Estimate | None]       # column key -> success % over seeds
+    avg_success: Estimate | None              # per seed: mean over its tasks (a suite by its mean)
     avg_latency: Estimate | None              # per seed: mean of latency_mean_ms over its tasks
 
 
@@ -35,6 +46,7 @@ class Table:
     rows: list[Row]
     seeds: list[str]
     episodes: list[int]                       # distinct episode counts of the cells, sorted
+    columns: list[Column]                     # the success columns, in order
 
 
 def seed_means(results: list[Result], value: Callable[[Result], float]) -> Estimate | None:
@@ -57,22 +69,40 @@ def check_unique(results: list[Result], path: Path) -> None:
                              "once (several schedules?); ablation_table expects one result per row, task and seed")
 
 
-def build_row(label: str, results: list[Result], tasks: list[str], path: Path) -> Row:
+def cell(results: list[Result], col: Column) -> Estimate | None:
+    if col.suite_task is None:
+        return estimate([100 * r.task_success for r in results if r.task == col.task])
+    return estimate([100 * r.per_task[col.suite_task] for r in results
+                     if r.task == col.task and col.suite_task in r.per_task])
+
+
+def build_row(label: str, results: list[Result], columns: list[Column], path: Path) -> Row:
     marks = {(r.fsa, r.lvi, r.mls) for r in results}
     if len(marks) != 1:
         raise InputError(f"{path}: row {label!r} has entries with different fsa/lvi/mls settings")
-    success = {t: estimate([100 * r.success_rate for r in results if r.task == t]) for t in tasks}
-    return Row(label, marks.pop(), success, seed_means(results, lambda r: 100 * r.success_rate),
+    success = {col.key: cell(results, col) for col in columns}
+    return Row(label, marks.pop(), success, seed_means(results, lambda r: 100 * r.task_success),
                seed_means(results, lambda r: r.latency_mean_ms))
 
 
-def build_table(results: list[Result], path: Path) -> Table:
+def task_columns(results: list[Result], task: str, per_task: bool) -> list[Column]:
+    """A single task's column; a suite's: one per suite task (with per_task), then its mean."""
+    subs = first_seen([s for r in results if r.task == task for s in r.per_task])
+    if not subs:
+        return [Column(task, task_name(task), task)]
+    shown = [Column(f"{task}/{s}", s if len(s) <= LONG_NAME else f"{task_name(task)} {i + 1}", task, s)
+             for i, s in enumerate(subs)] if per_task else []
+    return shown + [Column(task, f"{task_name(task)} mean" if per_task else task_name(task), task)]
+
+
+def build_table(results: list[Result], path: Path, per_task: bool = True) -> Table:
     check_unique(results, path)
     tasks = first_seen([r.task for r in results])
-    rows = [build_row(lab, [r for r in results if r.row == lab], tasks, path)
+    columns = [c for t in tasks for c in task_columns(results, t, per_task)]
+    rows = [build_row(lab, [r for r in results if r.row == lab], columns, path)
             for lab in first_seen([r.row for r in results])]
     seeds = sorted({r.train_seed for r in results}, key=seed_key)
-    return Table(tasks, rows, seeds, sorted({r.episodes for r in results}))
+    return Table(tasks, rows, seeds, sorted({r.episodes for r in results}), columns)
 
 
 # --- formatting ---------------------------------------------------------------------------------
@@ -92,7 +122,7 @@ def best(cells: list[Estimate | None], higher: bool) -> float | None:
 
 def columns(table: Table) -> list[tuple[list[Estimate | None], bool]]:
     """Each numeric column's cells (row order) and whether higher is better."""
-    cols = [([row.success[t] for row in table.rows], True) for t in table.tasks]
+    cols = [([row.success[c.key] for row in table.rows], True) for c in table.columns]
     cols.append(([row.avg_success for row in table.rows], True))
     cols.append(([row.avg_latency for row in table.rows], False))
     return cols
@@ -114,8 +144,10 @@ def episodes_text(episodes: list[int]) -> str:
 
 
 def caption(table: Table, pm: str) -> str:
-    head = ("Ablation of the UniFS components. Success rate (%) per task and averaged over tasks; "
-            "latency is the mean per prediction step (ms), averaged over tasks.")
+    suites = [t for t in table.tasks if any(c.task == t and c.suite_task for c in table.columns)]
+    head = ("Ablation of the UniFS components. Success rate (%) per task and averaged over tasks"
+            + ("; a suite's mean is over its tasks, and counts once in the average" if suites else "")
+            + "; latency is the mean per prediction step (ms), averaged over tasks.")
     eps = episodes_text(table.episodes)
     if len(table.seeds) == 1:
         tail = f"Training seed {table.seeds[0]}; {eps} evaluation episodes per cell."
@@ -130,9 +162,9 @@ def task_name(task: str) -> str:
 
 
 def markdown(table: Table) -> str:
-    header = ["Row", "FSA", "LVI", "MLS"] + [task_name(t) for t in table.tasks] + ["Avg. success (%)",
-                                                                                 "Avg. latency (ms)"]
-    align = [":--", ":-:", ":-:", ":-:"] + ["--:"] * (len(table.tasks) + 2)
+    header = ["Row", "FSA", "LVI", "MLS"] + [c.header for c in table.columns] + ["Avg. success (%)",
+                                                                                "Avg. latency (ms)"]
+    align = [":--", ":-:", ":-:", ":-:"] + ["--:"] * (len(table.columns) + 2)
     lines = ["| " + " | ".join(header) + " |", "|" + "|".join(align) + "|"]
     numbers = cell_texts(table, " ± ", lambda s: f"**{s}**")
     for row, nums in zip(table.rows, numbers):
@@ -150,7 +182,7 @@ def tex_escape(text: str) -> str:
 
 
 def latex(table: Table) -> str:
-    n = len(table.tasks)
+    n = len(table.columns)
     spec = "ccc|" + "c" * n + "|c|c"
     numbers = cell_texts(table, r" $\pm$ ", lambda s: rf"\textbf{{{s}}}")
     body = []
@@ -158,7 +190,7 @@ def latex(table: Table) -> str:
         marks = [r"$\checkmark$" if m else r"$\times$" for m in row.marks]
         body.append(" & ".join(marks + nums) + rf" \\ % {tex_escape(row.label)}")
     head = " & ".join([r"\textbf{FSA}", r"\textbf{LVI}", r"\textbf{MLS}"]
-                      + [tex_escape(task_name(t)) for t in table.tasks] + ["Avg.", "Avg."]) + r" \\"
+                      + [tex_escape(c.header) for c in table.columns] + ["Avg.", "Avg."]) + r" \\"
     cap = caption(table, r" $\pm$ ").replace("(%)", r"(\%)")
     return "\n".join([
         r"% needs \usepackage{booktabs,amssymb}",
@@ -172,9 +204,12 @@ def latex(table: Table) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = sweep_dir_parser("python -m analysis.ablation_table", __doc__).parse_args(argv)
+    parser = sweep_dir_parser("python -m analysis.ablation_table", __doc__)
+    parser.add_argument("--suite-means", action="store_true",
+                        help="a suite's mean over its tasks only, no column per task (the paper's Table 1 layout)")
+    args = parser.parse_args(argv)
     sweep = Path(args.input)
-    table = build_table(load_results(sweep), sweep / "results.csv")
+    table = build_table(load_results(sweep), sweep / "results.csv", per_task=not args.suite_means)
     out = out_dir(args.out, sweep)
     atomic_write_text(out / "ablation.md", markdown(table))
     atomic_write_text(out / "ablation.tex", latex(table))

@@ -12,14 +12,14 @@ import io
 import json
 import sys
 import zipfile
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Sequence
 
 import numpy as np
 
 from unifs.atomic import atomic_write_text
-from unifs.results_schema import REQUIRED_COLUMNS
+from unifs.results_schema import PER_TASK_PREFIX, REQUIRED_COLUMNS
 
 EVALUATE = "`python -m unifs.evaluate RUN_DIR`"
 
@@ -235,6 +235,13 @@ class Result:
     theoretical_speedup: float
     eval_dir: str  # where its eval.json is
     label: str     # the sweep row's label (unique in a sweep; `row` repeats across tasks and schedules)
+    mean_task_success_rate: float | None = None  # a suite's mean over its tasks (None in older files)
+    per_task: dict[str, float] = field(default_factory=dict)  # a suite task -> its success rate; {} for one task
+
+    @property
+    def task_success(self) -> float:
+        """The row's success on its task: a suite's mean over its tasks (the paper's number), else the rate."""
+        return self.success_rate if self.mean_task_success_rate is None else self.mean_task_success_rate
 
 
 def _bool(s: str) -> bool:
@@ -246,6 +253,10 @@ def _bool(s: str) -> bool:
 
 def _float(s: str) -> float:
     return float(s) if s.strip() else float("nan")
+
+
+def _optional(s: str | None) -> float | None:
+    return float(s) if s and s.strip() else None
 
 
 def located(eval_dir: str, sweep_dir: Path) -> str:
@@ -268,7 +279,9 @@ def load_results(sweep_dir: Path) -> list[Result]:
         return [Result(r["row"], r["task"], r["train_seed"], _bool(r["fsa"]), _bool(r["lvi"]), _bool(r["mls"]),
                        r["schedule"], r["intervals"], int(r["ratio"]), int(r["episodes"]), int(r["successes"]),
                        float(r["success_rate"]), _float(r["latency_mean_ms"]), _float(r["theoretical_speedup"]),
-                       located(r["eval_dir"], sweep_dir), r["label"])
+                       located(r["eval_dir"], sweep_dir), r["label"], _optional(r.get("mean_task_success_rate")),
+                       {k[len(PER_TASK_PREFIX):]: float(v) for k, v in r.items()
+                        if k and k.startswith(PER_TASK_PREFIX) and v and v.strip()})
                 for r in rows]
     except ValueError as e:
         raise InputError(f"{path}: {e}; rewrite it with {producer}") from e

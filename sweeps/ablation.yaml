@@ -1,5 +1,7 @@
-# SPEC section 7 / paper Table 3 at the CPU scale: four component rows on three tasks.
-# Every row evaluates on the same episode seeds (eval.seed + i), so rows are paired comparisons.
+# SPEC section 7 / paper Table 3 at the CPU scale: four component rows on three tasks and the language
+# suite lift_colors (one policy for its three tasks; 150 episodes, 50 per task, and a column per task
+# in the ablation table). Every row evaluates on the same episode seeds (eval.seed + i), so rows are
+# paired comparisons.
 name: ablation
 base: experiments/unifs.yaml
 overrides: [eval.episodes=50]
@@ -13,3 +15,4 @@ grid:
     lift: task=lift
     stack: task=stack
     swap: task=swap
+    lift_colors: [task=lift_colors, eval.episodes=150]

@@ -113,6 +113,40 @@ def test_ablation_single_seed_plain_values(tmp_path: Path) -> None:
     assert "Training seed 0; 10 evaluation episodes per cell." in md[-1]
 
 
+def test_ablation_gives_a_suite_one_column_per_task_and_its_mean(tmp_path: Path) -> None:
+    """Lift (one task) beside lift_colors (a suite, as unifs.sweep.results writes it: its mean and a
+    column per task): the suite counts once in the average, by its mean (the paper's Table 1)."""
+    from unifs.results_schema import RESULTS_COLUMNS, per_task_column
+
+    colours = {"baseline": (0.50, [0.6, 0.5, 0.4], 9.0), "UniFS": (0.80, [0.9, 0.8, 0.7], 5.0)}
+    rows = []
+    for row, (mean, per, latency) in colours.items():
+        rows.append({**result(row, "lift", 0, 0.70 if row == "baseline" else 0.90, latency, episodes=30),
+                     "mean_task_success_rate": 0.70 if row == "baseline" else 0.90})
+        suite = result(row, "lift_colors", 0, mean, latency, episodes=30)
+        suite["mean_task_success_rate"] = mean
+        suite.update({per_task_column(f"lift_{c}"): v for c, v in zip(("red", "green", "blue"), per)})
+        rows.append(suite)
+    columns = [*RESULTS_COLUMNS, *(per_task_column(f"lift_{c}") for c in ("red", "green", "blue"))]
+    d = tmp_path / "colours"
+    d.mkdir()
+    (d / "results.csv").write_text("\n".join([",".join(columns)] + [",".join(str(r.get(c, "")) for c in columns)
+                                                                    for r in rows]) + "\n")
+    assert ablation_table.main([str(d)]) == 0
+    md = (d / "analysis" / "ablation.md").read_text().splitlines()
+    assert md[0] == ("| Row | FSA | LVI | MLS | lift | lift_red | lift_green | lift_blue | lift_colors mean | "
+                     "Avg. success (%) | Avg. latency (ms) |")
+    assert md[2] == "| baseline | – | – | – | 70.0 | 60.0 | 50.0 | 40.0 | 50.0 | 60.0 | 9.0 |"
+    assert md[3] == "| UniFS | ✓ | ✓ | ✓ | **90.0** | **90.0** | **80.0** | **70.0** | **80.0** | **85.0** | **5.0** |"
+    assert "a suite's mean is over its tasks" in md[-1]
+    tex = (d / "analysis" / "ablation.tex").read_text()
+    assert r"\begin{tabular}{ccc|ccccc|c|c}" in tex and r"lift\_colors mean & Avg. & Avg." in tex
+    assert ablation_table.main([str(d), "--suite-means", "--out", str(tmp_path / "means")]) == 0
+    means = (tmp_path / "means" / "ablation.md").read_text().splitlines()
+    assert means[0].startswith("| Row | FSA | LVI | MLS | lift | lift_colors | Avg. success (%) |")
+    assert means[3].startswith("| UniFS | ✓ | ✓ | ✓ | **90.0** | **80.0** | **85.0** |")
+
+
 def test_ablation_rejects_duplicate_cells(tmp_path: Path) -> None:
     rows = [result("UniFS", "libero_spatial", 0, 0.9, 17.0), result("UniFS", "libero_spatial", 0, 0.8, 18.0)]
     with pytest.raises(InputError, match="appears more than once"):

@@ -1,10 +1,22 @@
 """The columns of a sweep's results.csv, in file order: written by unifs.sweep.results, read by
-analysis (which imports this module, not the sweep runner)."""
+analysis (which imports this module, not the sweep runner).
+
+After the fixed columns come one per suite task seen in the sweep, `success_rate:<task name>`
+(blank in the rows of other tasks), in first-seen order: with `mean_task_success_rate` (the mean
+over a suite's tasks; a single task's success rate) they give the paper's Table 1 columns.
+"""
 
 RESULTS_COLUMNS = (
     "row", "label", "task", "train_seed", "fsa", "lvi", "mls", "schedule", "intervals", "ratio", "exec_horizon",
-    "episodes", "successes", "success_rate", "latency_mean_ms", "latency_min_ms", "latency_max_ms", "latency_p50_ms",
-    "latency_p95_ms", "theoretical_speedup", "train_minutes", "eval_minutes", "training_hash", "eval_dir",
+    "episodes", "successes", "success_rate", "mean_task_success_rate", "latency_mean_ms", "latency_min_ms",
+    "latency_max_ms", "latency_p50_ms", "latency_p95_ms", "theoretical_speedup", "train_minutes", "eval_minutes",
+    "training_hash", "eval_dir",
 )
+PER_TASK_PREFIX = "success_rate:"  # + a suite task's name: that task's success rate in the row's evaluation
 TIMING_COLUMNS = ("train_minutes", "eval_minutes")  # added after the first sweeps: files without them still read
-REQUIRED_COLUMNS = tuple(c for c in RESULTS_COLUMNS if c not in TIMING_COLUMNS)  # what a reader may insist on
+SUITE_COLUMNS = ("mean_task_success_rate",)  # added with suites: files without it still read
+REQUIRED_COLUMNS = tuple(c for c in RESULTS_COLUMNS if c not in TIMING_COLUMNS + SUITE_COLUMNS)  # what a reader may insist on
+
+
+def per_task_column(task: str) -> str:
+    return PER_TASK_PREFIX + task

@@ -1,4 +1,5 @@
-"""results.csv and results.md of a sweep, from the rows' eval.json files."""
+"""results.csv and results.md of a sweep, from the rows' eval.json files; a suite's row also has its
+mean over tasks and one column per task (unifs.results_schema)."""
 from __future__ import annotations
 
 import csv
@@ -7,7 +8,7 @@ import json
 from pathlib import Path
 
 from unifs.atomic import atomic_write_text
-from unifs.results_schema import RESULTS_COLUMNS
+from unifs.results_schema import PER_TASK_PREFIX, RESULTS_COLUMNS, per_task_column
 from unifs.sweep.plan import Planned
 
 
@@ -18,16 +19,19 @@ def result_row(p: Planned) -> dict | None:
     ev = json.loads(path.read_text())
     lat = ev["latency_ms"]
     intervals = ev["schedule"]["intervals"]
+    tasks = ev.get("per_task", {})
+    suite = {per_task_column(t): round(v["success_rate"], 4) for t, v in tasks.items()} if len(tasks) > 1 else {}
     return {
         "row": p.row.axes.get("row", p.row.label), "label": p.row.label, "task": ev["task"],
         "train_seed": p.spec.train.seed, **{k: str(v).lower() for k, v in ev["components"].items()},
         "schedule": ev["schedule"]["name"], "intervals": "-".join(map(str, intervals)),
         "ratio": max(intervals) // min(intervals), "exec_horizon": ev["exec_horizon"], "episodes": ev["episodes"],
         "successes": sum(e["success"] for e in ev["per_episode"]), "success_rate": round(ev["success_rate"], 4),
+        "mean_task_success_rate": round(ev.get("mean_task_success_rate", ev["success_rate"]), 4),
         **{f"latency_{k}_ms": round(lat[k], 3) for k in ("mean", "min", "max", "p50", "p95")},
         "theoretical_speedup": round(ev["theoretical_speedup"], 3),
         "train_minutes": minutes(ev["weights"].get("train_seconds")), "eval_minutes": minutes(ev.get("eval_seconds")),
-        "training_hash": p.hash, "eval_dir": str(p.eval_dir),
+        "training_hash": p.hash, "eval_dir": str(p.eval_dir), **suite,
     }
 
 
@@ -47,8 +51,9 @@ def compute_summary(rows: list[dict]) -> str:
 
 def write_results(out_dir: Path, planned: list[Planned]) -> list[dict]:
     rows = [r for r in (result_row(p) for p in planned) if r]
+    per_task = list(dict.fromkeys(k for r in rows for k in r if k.startswith(PER_TASK_PREFIX)))
     buf = io.StringIO()
-    writer = csv.DictWriter(buf, RESULTS_COLUMNS, lineterminator="\n")
+    writer = csv.DictWriter(buf, [*RESULTS_COLUMNS, *per_task], restval="", lineterminator="\n")
     writer.writeheader()
     writer.writerows(rows)
     atomic_write_text(out_dir / "results.csv", buf.getvalue())
@@ -56,13 +61,18 @@ def write_results(out_dir: Path, planned: list[Planned]) -> list[dict]:
     return rows
 
 
+def per_task_text(r: dict) -> str:
+    return ", ".join(f"{k[len(PER_TASK_PREFIX):]} {100 * v:.0f}%" for k, v in r.items() if k.startswith(PER_TASK_PREFIX))
+
+
 def markdown(rows: list[dict], planned: int) -> str:
-    head = "| label | task | schedule | episodes | success | latency mean (ms) | p95 (ms) | theor. speedup |"
-    lines = [f"{len(rows)} of {planned} rows evaluated.", "", head, "|" + "---|" * 8]
+    head = ("| label | task | schedule | episodes | success | task mean | per task | latency mean (ms) | p95 (ms) | "
+            "theor. speedup |")
+    lines = [f"{len(rows)} of {planned} rows evaluated.", "", head, "|" + "---|" * 10]
     for r in rows:
         lines.append(f"| {r['label']} | {r['task']} | {r['schedule']} ({r['intervals']}) | {r['episodes']} | "
-                     f"{100 * r['success_rate']:.1f}% | {r['latency_mean_ms']:.2f} | {r['latency_p95_ms']:.2f} | "
-                     f"{r['theoretical_speedup']:.2f} |")
+                     f"{100 * r['success_rate']:.1f}% | {100 * r['mean_task_success_rate']:.1f}% | {per_task_text(r)} | "
+                     f"{r['latency_mean_ms']:.2f} | {r['latency_p95_ms']:.2f} | {r['theoretical_speedup']:.2f} |")
     if rows:
         lines += ["", compute_summary(rows)]
     return "\n".join(lines) + "\n"
