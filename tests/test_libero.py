@@ -125,8 +125,15 @@ def test_no_demo_file_and_no_expert_is_a_clear_error(tmp_path):
     with pytest.raises(SpecError, match="missing.hdf5: no such demo file, and task libero_goal has no scripted expert.*set data.folder"):
         ensure_dataset(spec)
     folder = write_suite(tmp_path / "goal", "libero_goal", skip=3)
-    spec = load_spec(ROOT / "experiments/unifs.yaml", ["task=libero_goal", f"data.folder={folder}"])
+    spec = load_spec(ROOT / "experiments/unifs.yaml", ["task=libero_goal", f"data.folder={folder}", "task.camera_size=16"])
     with pytest.raises(SpecError, match="goal/open_the_top_drawer_and_put_the_bowl_inside_demo.hdf5: no such demo file"):
+        ensure_datasets(spec)
+    stove, bowl = (folder / f"{SUITE_TASKS['libero_goal'][k][0]}_demo.hdf5" for k in (7, 1))
+    write_libero(folder / f"{SUITE_TASKS['libero_goal'][3][0]}_demo.hdf5", [4], size=16,
+                 instruction=SUITE_TASKS["libero_goal"][3][1])
+    stove.write_bytes(bowl.read_bytes())  # a file under another task's name
+    with pytest.raises(SpecError, match="turn_on_the_stove_demo.hdf5: its problem_info says 'put the bowl on the stove', "
+                                        "but suite task turn_on_the_stove is 'turn on the stove'"):
         ensure_datasets(spec)
 
 

@@ -21,8 +21,19 @@ def ensure_datasets(spec) -> list[Path]:
         collect(spec)
     tasks = task_info(spec.task.name).tasks
     for f in files:
-        check_dataset(f.path, spec, None if f.suite_task is None else tasks[f.suite_task].name)
+        task = None if f.suite_task is None else tasks[f.suite_task]
+        check_dataset(f.path, spec, None if task is None else task.name)
+        if task is not None:
+            check_instruction(f.path, spec.task.instruction or task.instruction, task.name)
     return [f.path for f in files]
+
+
+def check_instruction(path: Path, expected: str, task: str) -> None:
+    """A suite's file holds demos of its own task: its problem_info's instruction is the task's."""
+    found = DemoDataset(path, []).instruction
+    if found != expected:
+        raise SpecError(f"{path}: its problem_info says {found!r}, but suite task {task} is {expected!r}; "
+                        "the file of another task, or a renamed one?")
 
 
 def ensure_dataset(spec) -> Path:

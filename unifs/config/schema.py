@@ -68,7 +68,8 @@ class TrainConfig:
 class EvalConfig:
     """Closed-loop evaluation (never part of the training hash)."""
 
-    episodes: int = knob(50, "episodes (LIBERO: episode i runs task i % 10 from initial state i // 10; 500 = all)",
+    episodes: int = knob(50, "episodes; a suite's episode i plays task i % n_tasks (LIBERO: from initial state "
+                             "(i // 10) % 50; 500 = all); per instruction in python -m unifs.evaluate.instructions",
                          training=False)
     seed: int = knob(1000, "episode i uses seed + i, identical for every spec", training=False)
     exec_horizon: int = knob(8, "env steps each chunk is executed open-loop", training=False)
