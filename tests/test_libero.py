@@ -3,6 +3,8 @@ HDF5 layout, untrained evaluation from a spec (LIBERO and Lift)."""
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 from pathlib import Path
 
 import h5py
@@ -182,6 +184,14 @@ def test_a_whole_suite_trains_from_its_folder_each_sample_with_its_own_instructi
     assert len(seen) > 1
     loop.train(spec, run_dir)
     assert (run_dir / "checkpoint.pt").is_file() and (run_dir / "normalization.json").is_file()
+    # finding, checking and loading a suite's files needs no simulator (a GPU machine may have none)
+    code = ("import sys; from unifs.collect import ensure_datasets; from unifs.config import load_spec; "
+            "from unifs.data import build_loader; "
+            f"spec = load_spec({str(ROOT / 'experiments/unifs.yaml')!r}, {args!r}); "
+            "build_loader(spec, ensure_datasets(spec)).next_batch(); "
+            "print(sorted(m for m in ('robosuite', 'mujoco', 'libero', 'torch') if m in sys.modules))")
+    proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
+    assert proc.returncode == 0 and proc.stdout.strip() == "[]", proc.stderr[-2000:]
 
 
 def test_training_on_a_libero_file(tmp_path):
@@ -192,6 +202,14 @@ def test_training_on_a_libero_file(tmp_path):
     run_dir = claim_run_dir(spec)
     loop.train(spec, run_dir)
     assert (run_dir / "checkpoint.pt").is_file() and (run_dir / "normalization.json").is_file()
+    # finding, checking and loading a suite's files needs no simulator (a GPU machine may have none)
+    code = ("import sys; from unifs.collect import ensure_datasets; from unifs.config import load_spec; "
+            "from unifs.data import build_loader; "
+            f"spec = load_spec({str(ROOT / 'experiments/unifs.yaml')!r}, {args!r}); "
+            "build_loader(spec, ensure_datasets(spec)).next_batch(); "
+            "print(sorted(m for m in ('robosuite', 'mujoco', 'libero', 'torch') if m in sys.modules))")
+    proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
+    assert proc.returncode == 0 and proc.stdout.strip() == "[]", proc.stderr[-2000:]
 
 
 def test_untrained_evaluation_of_a_libero_suite_writes_eval_json(tmp_path):
