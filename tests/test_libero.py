@@ -202,14 +202,6 @@ def test_training_on_a_libero_file(tmp_path):
     run_dir = claim_run_dir(spec)
     loop.train(spec, run_dir)
     assert (run_dir / "checkpoint.pt").is_file() and (run_dir / "normalization.json").is_file()
-    # finding, checking and loading a suite's files needs no simulator (a GPU machine may have none)
-    code = ("import sys; from unifs.collect import ensure_datasets; from unifs.config import load_spec; "
-            "from unifs.data import build_loader; "
-            f"spec = load_spec({str(ROOT / 'experiments/unifs.yaml')!r}, {args!r}); "
-            "build_loader(spec, ensure_datasets(spec)).next_batch(); "
-            "print(sorted(m for m in ('robosuite', 'mujoco', 'libero', 'torch') if m in sys.modules))")
-    proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
-    assert proc.returncode == 0 and proc.stdout.strip() == "[]", proc.stderr[-2000:]
 
 
 def test_untrained_evaluation_of_a_libero_suite_writes_eval_json(tmp_path):

@@ -68,7 +68,7 @@ def test_eval_only_rows_share_one_training(tmp_path):
 
 
 def test_shipped_sweeps_expand_and_validate(tmp_path):
-    counts = {"smoke": (2, 4), "ablation": (12, 12), "seeds": (36, 36), "freq_ratio": (1, 9)}
+    counts = {"smoke": (2, 4), "ablation": (16, 16), "seeds": (36, 36), "freq_ratio": (1, 9)}
     for name, (n_train, n_eval) in counts.items():
         s = load_sweep(ROOT / "sweeps" / f"{name}.yaml")
         trains, evals = jobs_of(s, plan_rows(s, tmp_path / "runs"))
