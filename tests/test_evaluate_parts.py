@@ -63,27 +63,28 @@ def test_phase_summary_counts_the_memory_decision_among_episodes_that_made_one()
                                  milestones={"first_placed": placed, "first_placed_step": 5 if placed else None, "second_pick": pick})
 
     episodes = [ep(0, True, "correct", True), ep(1, True, "wrong", False), ep(2, True, "correct", False), ep(3, False, None, False)]
-    phases = eval_report(episodes, {"task": "swap"})["phases"]
+    phases = eval_report(episodes, {"task": "swap"}, ["swap"])["phases"]
     assert phases["first_placed"] == {"rate": 0.75, "se": (0.75 * 0.25 / 4) ** 0.5, "hits": 3, "n": 4}
     assert phases["memory_decision"]["hits"] == 2 and phases["memory_decision"]["n"] == 3
     assert phases["success"]["hits"] == 1
-    assert "phases" not in eval_report([ClosedLoopEpisode(index=0, seed=0)], {"task": "lift"})
+    assert "phases" not in eval_report([ClosedLoopEpisode(index=0, seed=0, task="lift")], {"task": "lift"}, ["lift"])
 
 
 def test_multi_task_report_gives_each_task_its_rate_and_their_mean():
     """Tasks with unequal episode counts: the mean over tasks (LIBERO's headline number) is not the
-    rate over episodes. Tasks in first-episode order; a robosuite task's episodes carry no task."""
+    rate over episodes; a single task's rows name no task."""
     outcomes = [("soup", True), ("cheese", False), ("soup", False), ("cheese", False), ("soup", True)]
     episodes = [ClosedLoopEpisode(index=i, seed=1000 + i, task=task, init_state=i // 2, success=ok, length=8)
                 for i, (task, ok) in enumerate(outcomes)]
-    report = eval_report(episodes, {"task": "libero_object"})
-    assert report["per_task"] == {"soup": {"success_rate": 2 / 3, "episodes": 3},
-                                  "cheese": {"success_rate": 0.0, "episodes": 2}}
+    report = eval_report(episodes, {"task": "libero_object"}, ["soup", "cheese"])
+    assert report["per_task"] == {"soup": {"success_rate": 2 / 3, "se": pytest.approx((2 / 9 / 3) ** 0.5), "successes": 2, "episodes": 3},
+                                  "cheese": {"success_rate": 0.0, "se": 0.0, "successes": 0, "episodes": 2}}
     assert report["mean_task_success_rate"] == pytest.approx(1 / 3)
     assert report["success_rate"] == pytest.approx(2 / 5)
     assert [e["task"] for e in report["per_episode"]] == [t for t, _ in outcomes]
-    lift = eval_report([ClosedLoopEpisode(index=0, seed=1000, success=True)], {"task": "lift"})
-    assert lift["per_task"] == {"lift": {"success_rate": 1.0, "episodes": 1}} and lift["mean_task_success_rate"] == 1.0
+    lift = eval_report([ClosedLoopEpisode(index=0, seed=1000, task="lift", success=True)], {"task": "lift"}, ["lift"])
+    assert lift["per_task"] == {"lift": {"success_rate": 1.0, "se": 0.0, "successes": 1, "episodes": 1}}
+    assert lift["mean_task_success_rate"] == 1.0 and "task" not in lift["per_episode"][0]
 
 
 def test_a_failed_evaluation_leaves_no_eval_directory(tmp_path, monkeypatch):
