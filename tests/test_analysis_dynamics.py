@@ -2,7 +2,9 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -10,7 +12,7 @@ import pytest
 
 from analysis import cosine_dynamics, timing
 from analysis.io import InputError, load_drift, load_latency
-from proc_helpers import PYTHON, child_env, run
+from proc_helpers import PYTHON, ROOT, child_env, run
 
 LAYERS = ["vision.0", "llm.0", "llm.1"]
 NAN = np.nan
