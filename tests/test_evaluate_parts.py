@@ -1,6 +1,7 @@
 """Evaluation pieces that need no simulator: drift, latency statistics, labels."""
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -34,6 +35,97 @@ def test_drift_recorder_keeps_one_row_per_transition():
     rec.add({"l0": -x, "l1": -x})
     assert rec.names == ["l0", "l1"]
     np.testing.assert_allclose(rec.rows, [[0.0, 2.0], [2.0, 0.0]], atol=1e-6)
+
+
+def unit(degrees: float) -> torch.Tensor:
+    """One token: the unit vector at `degrees`, so 1 - cos between two of them is known exactly."""
+    r = math.radians(degrees)
+    return torch.tensor([[math.cos(r), math.sin(r)]], dtype=torch.float64)
+
+
+def test_drift_recorder_measures_against_the_previous_refresh():
+    """Layer 'fast' (group 0) refreshes every step, 'slow' (group 1) at steps 0, 2, 4. The slow layer is
+    fed a value that moves between its refreshes too (which the cached engine never does), so the
+    drift against the previous refresh differs from the drift against the previous step."""
+    rec = DriftRecorder()
+    groups = {"fast": 0, "slow": 1}
+    ran = [[0, 1], [0], [0, 1], [0], [0, 1]]
+    fast = [0, 90, 90, 270, 90]    # per-step drifts 1, 0, 2, 2
+    slow = [0, 90, 60, 0, 240]     # refreshes at 0 (0°), 2 (60°), 4 (240°): 1 - cos 60° = .5, 1 - cos 180° = 2
+    for t in range(5):
+        rec.add({"fast": unit(fast[t]), "slow": unit(slow[t])}, ran[t], groups if t == 0 else None)
+    assert rec.layer_groups == [0, 1]
+    np.testing.assert_allclose(rec.rows, [[1, 1], [0, 1 - math.cos(math.radians(30))], [2, 0.5], [2, 1.5]], atol=1e-6)
+    np.testing.assert_allclose(rec.refresh_rows, [[1, np.nan], [0, 0.5], [2, np.nan], [2, 2]], atol=1e-6)
+
+
+def test_a_held_layer_drifts_zero_per_step_between_refreshes_but_not_from_refresh_to_refresh():
+    """As the cached engine feeds it (a slow layer's value held between its refreshes): the per-step
+    drift is zero between refreshes, the drift between refreshes is not (and equals the per-step
+    drift at the refresh transitions)."""
+    rec = DriftRecorder({"slow": 1})
+    held = [0, 0, 0, 0, 60, 60, 60, 60, 180]  # interval 4: refreshed at steps 0, 4 and 8
+    for t, deg in enumerate(held):
+        rec.add({"slow": unit(deg)}, [0, 1] if t % 4 == 0 else [0])
+    per_step = np.array(rec.rows)[:, 0]
+    between = np.array(rec.refresh_rows)[:, 0]
+    np.testing.assert_allclose(per_step, [0, 0, 0, 0.5, 0, 0, 0, 1.5], atol=1e-6)
+    np.testing.assert_allclose(between[np.isfinite(between)], [0.5, 1.5], atol=1e-6)
+    assert np.isnan(between[[0, 1, 2, 4, 5, 6]]).all()
+
+
+def test_drift_recorder_without_groups_counts_every_step_as_a_refresh():
+    rec = DriftRecorder()
+    for deg in (0, 90, 90):
+        rec.add({"l": unit(deg)})
+    assert rec.layer_groups == []
+    np.testing.assert_allclose(rec.refresh_rows, rec.rows, atol=0)
+
+
+def test_write_drift_keeps_its_arrays_and_adds_refresh_drift_and_layer_groups(tmp_path):
+    from unifs.evaluate.outputs import write_drift
+
+    eps = [ClosedLoopEpisode(index=0, seed=0, steps=[{"ms": 1.0, "groups_ran": [0, 1]}, {"ms": 1.0, "groups_ran": [0]},
+                                                     {"ms": 1.0, "groups_ran": [0, 1]}],
+                             drift=[[0.5, 0.0], [0.25, 0.75]], refresh_drift=[[0.5, np.nan], [0.25, 0.75]],
+                             drift_layers=["a", "b"], drift_groups=[0, 1]),
+           ClosedLoopEpisode(index=1, seed=1, steps=[{"ms": 1.0, "groups_ran": [0, 1]}, {"ms": 1.0, "groups_ran": [0]}],
+                             drift=[[1.0, 0.0]], refresh_drift=[[1.0, np.nan]], drift_layers=["a", "b"], drift_groups=[0, 1])]
+    write_drift(tmp_path / "drift.npz", eps, 2)
+    z = np.load(tmp_path / "drift.npz")
+    assert set(z.files) == {"drift", "layers", "transitions", "groups_ran", "success", "refresh_drift", "layer_groups"}
+    np.testing.assert_array_equal(z["drift"], [[[0.5, 0.0], [0.25, 0.75]], [[1.0, 0.0], [np.nan, np.nan]]])
+    np.testing.assert_array_equal(z["refresh_drift"], [[[0.5, np.nan], [0.25, 0.75]], [[1.0, np.nan], [np.nan, np.nan]]])
+    assert z["layers"].tolist() == ["a", "b"] and z["layer_groups"].tolist() == [0, 1]
+    assert z["transitions"].tolist() == [2, 1] and z["groups_ran"].shape == (2, 3, 2)
+    assert z["groups_ran"][0].tolist() == [[True, True], [True, False], [True, True]]
+
+
+def test_hidden_groups_name_the_group_of_every_hidden_state():
+    from model_helpers import micro_policy
+
+    from unifs.model import InferenceEngine
+
+    policy = micro_policy()
+    engine = InferenceEngine(policy, [1, 2, 4, 8, 16])
+    engine.reset()
+    engine.step(observation(policy))
+    groups = engine.hidden_groups
+    assert list(groups) == list(engine.last_hidden)
+    # experiments/model/micro.yaml: towers [0, 0, 1, 2], LLM [2, 3, 4, 4]
+    assert [groups[f"dinov2.{i}"] for i in range(4)] == [0, 0, 1, 2]
+    assert [groups[f"vision.{i}"] for i in range(4)] == [0, 0, 1, 2]
+    assert [groups[f"llm.{i}"] for i in range(4)] == [2, 3, 4, 4] and groups["llm.input"] == 2
+    assert [groups[f"expert.{i}"] for i in range(7)] == policy.schedule.expert_groups
+
+
+def observation(policy):
+    from unifs.model.inputs import Observation
+
+    g = torch.Generator().manual_seed(0)
+    size = policy.cfg.image_size
+    return Observation(torch.randint(0, 255, (2, size, size, 3), dtype=torch.uint8, generator=g),
+                       torch.randn(policy.cfg.proprio_dim, generator=g), policy.tokenize(["lift the cube"])[0])
 
 
 def test_latency_summary_overall_and_per_pattern():

@@ -22,7 +22,9 @@ class ClosedLoopEpisode:
     length: int = 0  # env steps
     steps: list[dict] = field(default_factory=list)  # per prediction step: ms, groups_ran
     drift: list[list[float]] = field(default_factory=list)  # per transition, per layer
+    refresh_drift: list[list[float]] = field(default_factory=list)  # against the layer's previous refresh, NaN between
     drift_layers: list[str] = field(default_factory=list)
+    drift_groups: list[int] = field(default_factory=list)  # the frequency group of each drift layer
     frames: list[np.ndarray] = field(default_factory=list)  # (n_cams, H, W, 3) per prediction step, if kept
     chunks: list[np.ndarray] = field(default_factory=list)  # executed (T, D) chunks, if kept
     milestones: dict = field(default_factory=dict)  # phases reached (Swap: first cube placed, second pick)
@@ -42,7 +44,8 @@ def run_episode(env, engine, normalizer, make_observation, *, cameras: list[str]
             chunk = engine.step(make_observation(obs))
         record = engine.history[-1]
         ep.steps.append({"ms": float(record["ms"]), "groups_ran": list(record["groups_ran"])})
-        drift.add(engine.last_hidden)
+        groups = getattr(engine, "hidden_groups", None) if drift.groups is None else None  # once, at step 0
+        drift.add(engine.last_hidden, record["groups_ran"], groups)
         actions = normalizer.unnormalize(chunk.float().cpu().numpy())
         if keep_frames:
             ep.frames.append(np.stack([obs[c] for c in cameras]))
@@ -66,6 +69,7 @@ def run_episode(env, engine, normalizer, make_observation, *, cameras: list[str]
         if stop:
             break
         obs = step_obs
-    ep.drift, ep.drift_layers = drift.rows, drift.names or []
+    ep.drift, ep.refresh_drift, ep.drift_layers = drift.rows, drift.refresh_rows, drift.names or []
+    ep.drift_groups = drift.layer_groups
     ep.milestones = env.milestones()
     return ep

@@ -27,20 +27,28 @@ def npz_bytes(**arrays: np.ndarray) -> bytes:
 
 
 def write_drift(path: Path, episodes: list[ClosedLoopEpisode], num_groups: int) -> None:
-    """drift (episodes, transitions, layers) padded with NaN; groups_ran (episodes, steps, K) bool."""
+    """drift (episodes, transitions, layers) padded with NaN: transition t is 1 - cos(h_t, h_{t+1});
+    refresh_drift, the same shape: at a transition into a step where the layer's group ran, its drift
+    against the layer's value at the group's previous run, else NaN; layer_groups (layers,) the group
+    of each layer; groups_ran (episodes, steps, K) bool."""
     layers = next((ep.drift_layers for ep in episodes if ep.drift_layers), [])
+    layer_groups = next((ep.drift_groups for ep in episodes if ep.drift_groups), [])
     max_t = max((len(ep.drift) for ep in episodes), default=0)
     max_s = max((len(ep.steps) for ep in episodes), default=0)
     drift = np.full((len(episodes), max_t, len(layers)), np.nan, dtype=np.float32)
+    refresh = np.full_like(drift, np.nan)
     ran = np.zeros((len(episodes), max_s, num_groups), dtype=bool)
     for e, ep in enumerate(episodes):
         if ep.drift:
             drift[e, : len(ep.drift)] = np.asarray(ep.drift, dtype=np.float32)
+        if ep.refresh_drift:
+            refresh[e, : len(ep.refresh_drift)] = np.asarray(ep.refresh_drift, dtype=np.float32)
         for s, step in enumerate(ep.steps):
             ran[e, s, step["groups_ran"]] = True
     atomic_write_bytes(path, npz_bytes(
         drift=drift, layers=np.asarray(layers), transitions=np.asarray([len(ep.drift) for ep in episodes]),
         groups_ran=ran, success=np.asarray([ep.success for ep in episodes]),
+        refresh_drift=refresh, layer_groups=np.asarray(layer_groups, dtype=np.int64),
     ))
 
 

@@ -5,6 +5,7 @@
     chunk = engine.step(obs)          # (T, D), normalised actions
     engine.history[-1]                # {"t": 0, "groups_ran": [0, 1, 2, 3, 4], "ms": 31.2, "cpu_ms": 30.9}
     engine.last_hidden["llm.3"]       # hidden states of this step, for drift analysis
+    engine.hidden_groups["llm.3"]     # the frequency group of that hidden state
 
 Inference intervals may differ from the training ones (any nested schedule with one interval per
 group). Timing covers the whole prediction, from the uint8 observation to the chunk on the host
@@ -80,3 +81,16 @@ class InferenceEngine:
         fused = {f"vision.{layer}": self.policy.vision_tokens(self.cache, layer)[0] for layer in range(depth)}
         # in depth order: tower layers, the fused vision latents, then the LLM and the expert
         return {**{k: units[k] for k in towers}, **fused, **{k: v for k, v in units.items() if k not in towers}}
+
+    @property
+    def hidden_groups(self) -> dict[str, int]:
+        """The frequency group of each hidden state of `last_hidden` (same keys): the group of the unit
+        that writes it; a fused 'vision.L' takes the fastest group of its towers' layer L, the group at
+        whose steps its value is (at least partly) recomputed."""
+        group = {unit.name: unit.group for unit in self.policy.units}
+        towers = self.policy.schedule.tower_groups
+        out = {}
+        for key in self.last_hidden:
+            source, _, layer = key.partition(".")
+            out[key] = min(g[int(layer)] for g in towers.values()) if source == "vision" else group[key]
+        return out
