@@ -179,6 +179,9 @@ class Drift:
     layers: list[str]          # depth order
     transitions: np.ndarray    # (episodes,) valid lengths
     success: np.ndarray        # (episodes,) bool
+    groups_ran: np.ndarray | None = None     # (episodes, steps, K) bool
+    refresh_drift: np.ndarray | None = None  # like drift: against the layer's previous refresh, NaN between
+    layer_groups: np.ndarray | None = None   # (layers,) the frequency group of each layer
 
 
 def load_drift(d: Path) -> Drift:
@@ -193,7 +196,20 @@ def load_drift(d: Path) -> Drift:
     if not layers or not np.isfinite(drift).any():
         raise InputError(f"{path} holds no drift values (no layers or no transitions); "
                          f"evaluate episodes of more than one prediction step with {producer}")
-    return Drift(drift, layers, np.asarray(z["transitions"]), np.asarray(z["success"], dtype=bool))
+    groups_ran = np.asarray(z["groups_ran"], dtype=bool) if "groups_ran" in z else None
+    refresh, layer_groups = None, None
+    if "refresh_drift" in z and "layer_groups" in z and len(z["layer_groups"]):  # older files have neither
+        refresh = np.asarray(z["refresh_drift"], dtype=float)
+        layer_groups = np.asarray(z["layer_groups"], dtype=int)
+        if refresh.shape != drift.shape or layer_groups.shape != (len(layers),):
+            raise InputError(f"{path}: refresh_drift {refresh.shape} or layer_groups {layer_groups.shape} does not "
+                             f"match drift {drift.shape}; rewrite it with {producer}")
+        if groups_ran is None or groups_ran.ndim != 3 or layer_groups.max(initial=0) >= groups_ran.shape[2] \
+                or groups_ran.shape[1] < drift.shape[1] + 1:
+            raise InputError(f"{path}: groups_ran {None if groups_ran is None else groups_ran.shape} does not cover "
+                             f"layer_groups and the transitions; rewrite it with {producer}")
+    return Drift(drift, layers, np.asarray(z["transitions"]), np.asarray(z["success"], dtype=bool),
+                 groups_ran, refresh, layer_groups)
 
 
 TRACE_KEYS = ("frames", "chunks", "cameras", "ms", "groups_ran", "drift", "layers")

@@ -91,10 +91,126 @@ def test_compare_writes_figures_and_stats(tmp_path: Path) -> None:
     lines = (out / "drift_stats.csv").read_text().splitlines()
     assert lines[0] == ",".join(cosine_dynamics.STATS_HEADER)
     assert len(lines) == 1 + 2 * len(LAYERS)
-    first = lines[1].split(",")  # baseline (no components) comes first, whatever the argument order
-    assert first[0] == "baseline (base)" and first[1] == str(base) and first[2] == "vision.0"
-    assert [float(x) for x in first[5:8]] == [3.0, 2.0, 4.0]
+    first = dict(zip(cosine_dynamics.STATS_HEADER, lines[1].split(",")))  # baseline first, whatever the order
+    assert (first["source"], first["eval_dir"], first["layer"]) == ("baseline (base)", str(base), "vision.0")
+    assert first["measure"] == "per-step" and first["schedule"] == "" and first["interval"] == ""  # eval.json has none
+    assert [float(first[k]) for k in ("median", "q1", "q3")] == [3.0, 2.0, 4.0]
     assert not (tmp_path / "run_unifs" / "analysis").exists()
+
+
+# A cached evaluation as the cached engine records it: layers of groups 0, 1, 2 at intervals [1, 2, 4];
+# episode 0 has 5 steps, episode 1 has 3. A layer's per-step drift is 0 between its refreshes; its drift
+# between refreshes is recorded at the transitions into a refresh (steps 2 and 4 for `mid`, 4 for `slow`).
+CACHED_LAYERS = ["vision.0", "llm.0", "llm.1"]
+RAN = np.zeros((2, 5, 3), bool)
+for _e, _pattern in ((0, [[0, 1, 2], [0], [0, 1], [0], [0, 1, 2]]), (1, [[0, 1, 2], [0], [0, 1]])):
+    for _t, _groups in enumerate(_pattern):
+        RAN[_e, _t, _groups] = True
+PER_STEP = np.array([
+    [[0.1, 0.0, 0.0], [0.2, 0.5, 0.0], [0.3, 0.0, 0.0], [0.4, 0.25, 2.0]],
+    [[0.6, 0.0, 0.0], [0.8, 1.0, 0.0], [NAN, NAN, NAN], [NAN, NAN, NAN]],
+])
+REFRESH = np.array([
+    [[0.1, NAN, NAN], [0.2, 0.5, NAN], [0.3, NAN, NAN], [0.4, 0.25, 2.0]],
+    [[0.6, NAN, NAN], [0.8, 1.0, NAN], [NAN, NAN, NAN], [NAN, NAN, NAN]],
+])
+# Known answers: cached (per step)    vision.0 .1 .2 .3 .4 .6 .8 -> median .35; llm.0 0 0 0 .25 .5 1 -> .125;
+#                                      llm.1 0 0 0 0 0 2 -> 0
+#                between refreshes     vision.0 the same; llm.0 .25 .5 1 -> .5 (n 3); llm.1 2 (n 1)
+
+
+def make_cached_eval(run: Path, label: str, schedule: tuple[str, list[int]] | None, refresh: np.ndarray | None = REFRESH,
+                     components: tuple[bool, bool, bool] = (True, True, True)) -> Path:
+    d = run / "eval" / label
+    d.mkdir(parents=True)
+    arrays = dict(drift=PER_STEP, layers=np.array(CACHED_LAYERS), transitions=np.array([4, 2]), groups_ran=RAN,
+                  success=np.array([True, False]))
+    if refresh is not None:
+        arrays.update(refresh_drift=refresh, layer_groups=np.array([0, 1, 2]))
+    np.savez_compressed(d / "drift.npz", **arrays)
+    if schedule is not None:
+        fsa, lvi, mls = components
+        (d / "eval.json").write_text(json.dumps({
+            "label": label, "components": {"fsa": fsa, "lvi": lvi, "mls": mls},
+            "schedule": {"name": schedule[0], "intervals": schedule[1]}}))
+    return d
+
+
+def stats_by_measure(path: Path) -> dict[tuple[str, str, str], dict[str, str]]:
+    import csv
+
+    with open(path, newline="") as f:
+        return {(r["source"], r["measure"], r["layer"]): r for r in csv.DictReader(f)}
+
+
+def test_between_refreshes_exactly_and_cached_zeros_between_refreshes(tmp_path: Path) -> None:
+    d = make_cached_eval(tmp_path / "run", "train-h4", ("ratio_4x", [1, 2, 4]))
+    out = tmp_path / "out"
+    assert cosine_dynamics.main([str(d), "--out", str(out)]) == 0
+    rows = stats_by_measure(out / "drift_stats.csv")
+    name = "UniFS (train-h4)"
+    assert {m for _, m, _ in rows} == {"cached", "between-refreshes"}
+    cached = [rows[(name, "cached", layer)] for layer in CACHED_LAYERS]
+    between = [rows[(name, "between-refreshes", layer)] for layer in CACHED_LAYERS]
+    assert [float(r["median"]) for r in cached] == pytest.approx([0.35, 0.125, 0.0])
+    assert [int(r["n"]) for r in cached] == [6, 6, 6]
+    assert [float(r["median"]) for r in between] == pytest.approx([0.35, 0.5, 2.0])
+    assert [int(r["n"]) for r in between] == [6, 3, 1]
+    assert [float(r["mean"]) for r in between] == pytest.approx([0.4, 1.75 / 3, 2.0])
+    assert [(r["group"], r["interval"], r["schedule"]) for r in between] == [
+        ("0", "1", "ratio_4x[1-2-4]"), ("1", "2", "ratio_4x[1-2-4]"), ("2", "4", "ratio_4x[1-2-4]")]
+    # the slow layer: zero at every per-step transition but its refresh, never zero from refresh to refresh
+    drift = load_drift(d)
+    slow = cosine_dynamics.between_refresh_values(drift)[2]
+    mask = cosine_dynamics.refresh_mask(drift)[:, :, 2]
+    assert (drift.drift[:, :, 2][~mask & np.isfinite(drift.drift[:, :, 2])] == 0).all() and (slow > 0).all()
+    png_ok(out / "cosine_dynamics.png")
+
+
+def test_fresh_and_cached_are_told_apart_from_eval_json(tmp_path: Path) -> None:
+    """Baseline and UniFS at 1x and UniFS cached: three columns, fresh before cached, and only the cached
+    one has a between-refreshes row; the titles say which measure each panel is."""
+    unifs = tmp_path / "unifs"
+    make_cached_eval(unifs, "ratio_1x-h4", ("ratio_1x", [1, 1, 1]))
+    make_cached_eval(unifs, "train-h4", ("ratio_4x", [1, 2, 4]))
+    make_cached_eval(tmp_path / "base", "ratio_1x-h4", ("none (FSA off)", [1, 1, 1]), components=(False, False, False))
+    out = tmp_path / "out"
+    assert cosine_dynamics.main([str(unifs), "--compare", str(tmp_path / "base"), "--out", str(out)]) == 0
+    rows = stats_by_measure(out / "drift_stats.csv")
+    assert sorted({(source, m) for source, m, _ in rows}) == [
+        ("UniFS (ratio_1x-h4)", "fresh"), ("UniFS (train-h4)", "between-refreshes"), ("UniFS (train-h4)", "cached"),
+        ("baseline (ratio_1x-h4)", "fresh")]
+    sources = cosine_dynamics.load_sources(cosine_dynamics.parser().parse_args(
+        [str(unifs), "--compare", str(tmp_path / "base")]))
+    assert [(s.name, s.schedule.label) for s in sources] == [
+        ("baseline (ratio_1x-h4)", "fresh (1x)"), ("UniFS (ratio_1x-h4)", "fresh (1x)"),
+        ("UniFS (train-h4)", "cached (ratio_4x[1-2-4])")]
+    fig = cosine_dynamics.figure(sources, [0])
+    titles = [ax.get_title() for ax in fig.axes if ax.get_label() != "<colorbar>"]
+    assert titles[0].splitlines()[:2] == ["baseline (ratio_1x-h4)", "fresh (1x)"]
+    assert titles[2].splitlines()[:2] == ["UniFS (train-h4)", "cached (ratio_4x[1-2-4])"]
+    assert "fresh (1x): every step, 2 episode(s)" in titles
+    assert "between refreshes: each layer from refresh to refresh, 2 episode(s)" in titles
+    assert "cached: every step (0 between a layer's refreshes), 2 episode(s)" in titles
+    texts = [t.get_text() for ax in fig.axes for t in ax.texts]
+    assert sum(t.startswith("fresh: every layer refreshes every step") for t in texts) == 2
+
+
+def test_schedule_from_groups_ran_without_eval_json_and_bad_refresh_drift(tmp_path: Path) -> None:
+    d = make_cached_eval(tmp_path / "run", "a", None)
+    (source,) = cosine_dynamics.load_sources(cosine_dynamics.parser().parse_args([str(d)]))
+    assert source.schedule.measure == "cached" and source.schedule.label == "cached (groups_ran)"
+    assert [m for m, _ in source.measures()] == ["cached", "between-refreshes"]
+    old = make_cached_eval(tmp_path / "run", "old", ("ratio_4x", [1, 2, 4]), refresh=None)  # before refresh_drift
+    (source,) = cosine_dynamics.load_sources(cosine_dynamics.parser().parse_args([str(old)]))
+    assert [m for m, _ in source.measures()] == ["cached"]
+    bad = REFRESH.copy()
+    bad[0, 0, 2] = 0.0  # a value where the slow group did not run
+    d = make_cached_eval(tmp_path / "run", "bad", ("ratio_4x", [1, 2, 4]), refresh=bad)
+    with pytest.raises(InputError, match=r"bad/drift\.npz: refresh_drift of llm\.1 at episode 0, transition 0 "
+                                         r"has a value where groups_ran says its group did not run"):
+        cosine_dynamics.main([str(d), "--out", str(tmp_path / "o")])
+    assert not (tmp_path / "o").exists()
 
 
 def read_recording(path: Path) -> tuple[list[str], dict[str, list[tuple[int, float]]], int]:
@@ -154,7 +270,8 @@ def test_label_and_episode_mean_the_same_in_every_command_and_repeat(tmp_path: P
     fig = cosine_dynamics.figure(cosine_dynamics.load_sources(cosine_dynamics.parser().parse_args(
         [str(run), "--label", "a", "--episode", "1", "--episode", "0"])), [1, 0])
     panels = [ax.get_title().splitlines()[-1] for ax in fig.axes if ax.get_label() != "<colorbar>"]
-    assert panels == ["(a) episode 1 (failure)", "(a) episode 0 (success)", "(b) all transitions, 2 episode(s)"]
+    assert panels == ["episode 1 (failure), every step", "episode 0 (success), every step",
+                      "every step (schedule unknown), 2 episode(s)"]
     assert timing.main([str(run), "--label", "a", "--episode", "1", "--out", str(tmp_path / "t")]) == 0
     with pytest.raises(InputError, match="timing draws one evaluation; give one --label"):
         timing.main([str(run), "--label", "a", "--label", "b"])
