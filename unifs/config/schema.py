@@ -70,6 +70,8 @@ class TrainConfig:
 
 
 CAPTURES = ("none", "compile", "graphs")  # eval.capture; unifs/model/capture.py runs them
+REFRESH_MODES = ("fixed", "drift", "random")  # eval.refresh; unifs/model/refresh.py runs them
+DELAY_MODES = ("off", "measured", "model")  # eval.delay; unifs/evaluate/delay.py runs them
 
 
 @dataclass
@@ -99,6 +101,37 @@ class EvalConfig:
     untrained: bool = knob(
         False, "evaluate randomly initialised weights (seeded by train.seed) with an identity action normaliser "
         "instead of a trained run: a wiring check; `python -m unifs.evaluate SPEC.yaml` sets it", training=False,
+    )
+    # refresh modes and real-time delay (docs/adaptive.md); each knob at its neutral value is what ran before it
+    refresh: str = knob(
+        "fixed", "which groups run at a step: fixed (the schedule's intervals) | drift (group k >= 1 refreshes when "
+        "the drift of its input since its last refresh reaches eval.drift_thresholds[k], or eval.max_intervals[k] "
+        "steps have passed) | random (with probability eval.refresh_probs[k]; a control for drift) "
+        "(unifs/model/refresh.py)", training=False, neutral="fixed",
+    )
+    drift_thresholds: list[float] = knob(
+        [], "drift: one threshold per group on 1 - cos (mean over tokens) of the group's input since its last "
+        "refresh; group 0's entry must be 0 (it runs every step); .inf = never by drift", training=False, neutral=[],
+    )
+    max_intervals: list[int] = knob(
+        [], "drift, random: a group refreshes at the latest this many steps after its last refresh, one per group, "
+        "non-decreasing, group 0's = 1; empty = no maximum", training=False, neutral=[],
+    )
+    refresh_probs: list[float] = knob(
+        [], "random: per group, the probability that it refreshes at a step where the next faster group refreshed "
+        "and no maximum interval forced it; group 0's entry must be 1", training=False, neutral=[],
+    )
+    refresh_seed: int = knob(0, "random: seed of the draws (with each episode's seed)", training=False, neutral=0)
+    delay: str = knob(
+        "off", "off: the simulator waits for each prediction | measured: it steps on at task.control_freq for "
+        "ceil(measured step latency / control period) steps while the prediction is computed, running the previous "
+        "chunk's remaining actions, else a hold | model: the same with the latency from eval.delay_ms "
+        "(unifs/evaluate/delay.py)", training=False, neutral="off",
+    )
+    delay_ms: list[float] = knob(
+        [], "delay=model: the latency model; one value = every step takes that long (the paper's GPU steps: full "
+        "32.6, fastest 12.3, mean 17.8 ms); one per group = a step takes the sum over the groups that ran",
+        training=False, neutral=[],
     )
 
 
@@ -136,6 +169,7 @@ class Spec:
                 raise SpecError(f"train.{key}={getattr(self.train, key)!r}: expected one of {', '.join(valid)}", f"train.{key}")
         if self.eval.capture not in CAPTURES:  # unifs/model/capture.py checks the same names, and the device
             raise SpecError(f"eval.capture={self.eval.capture!r}: expected one of {', '.join(CAPTURES)}", "eval.capture")
+        check_refresh(self.eval, self.model.num_groups(), self.components.fsa)
         if self.task.render_quality not in ("fast", "full"):
             raise SpecError(f"task.render_quality={self.task.render_quality!r}: expected fast or full", "task.render_quality")
         positive = {"train.steps": self.train.steps, "train.trajectories_per_batch": self.train.trajectories_per_batch,
@@ -205,3 +239,53 @@ def check_intervals(intervals: list[int], key: str, num_groups: int) -> None:
                 "(each interval must divide the next, so every fresh group reads fresh input)",
                 key,
             )
+
+
+def check_refresh(ev: EvalConfig, num_groups: int, fsa: bool) -> None:
+    """eval.refresh and eval.delay with their lists: known modes, one entry per group, values in range."""
+    def refuse(key: str, why: str) -> None:
+        raise SpecError(f"eval.{key}={getattr(ev, key)!r}: {why}", f"eval.{key}")
+
+    def per_group(key: str, required: bool) -> list:
+        values = getattr(ev, key)
+        if (values or required) and len(values) != num_groups:
+            refuse(key, f"expected one entry per group ({num_groups}), got {len(values)}")
+        return values
+
+    if ev.refresh not in REFRESH_MODES:
+        refuse("refresh", f"expected one of {', '.join(REFRESH_MODES)}")
+    if ev.delay not in DELAY_MODES:
+        refuse("delay", f"expected one of {', '.join(DELAY_MODES)}")
+    if ev.refresh == "fixed":
+        for key in ("drift_thresholds", "max_intervals", "refresh_probs"):
+            if getattr(ev, key):
+                refuse(key, "only eval.refresh=drift or random reads it; set eval.refresh")
+    else:
+        if not fsa:
+            refuse("refresh", "needs components.fsa=true (without FSA every group runs at every step)")
+        if ev.schedule or ev.intervals:
+            raise SpecError(f"eval.refresh={ev.refresh} decides which groups run; eval.schedule / eval.intervals set a "
+                            "fixed schedule: leave them empty (eval.max_intervals bounds the intervals)", "eval.refresh")
+        maxima = per_group("max_intervals", False)
+        if maxima and (maxima[0] != 1 or any(n < 1 for n in maxima) or any(b < a for a, b in zip(maxima, maxima[1:]))):
+            refuse("max_intervals", "group 0's must be 1, and each group's at least the faster group's")
+        if ev.refresh == "drift":
+            if ev.capture != "none":
+                raise SpecError("eval.refresh=drift decides inside a step which groups run; eval.capture records whole "
+                                "steps of known patterns: use eval.capture=none", "eval.capture")
+            thresholds = per_group("drift_thresholds", True)
+            if thresholds[0] != 0 or any(not v >= 0 for v in thresholds):  # `not >=` refuses NaN too
+                refuse("drift_thresholds", "group 0's must be 0 (it runs every step), the others >= 0 (.inf = never)")
+            if ev.refresh_probs:
+                refuse("refresh_probs", "only eval.refresh=random reads it")
+        else:
+            probs = per_group("refresh_probs", True)
+            if probs[0] != 1 or any(not 0 <= p <= 1 for p in probs):
+                refuse("refresh_probs", "group 0's must be 1, the others in [0, 1]")
+            if ev.drift_thresholds:
+                refuse("drift_thresholds", "only eval.refresh=drift reads it")
+    if ev.delay == "model":
+        if len(ev.delay_ms) not in (1, num_groups) or any(not v >= 0 for v in ev.delay_ms):
+            refuse("delay_ms", f"expected one latency in ms, or one per group ({num_groups}), each >= 0")
+    elif ev.delay_ms:
+        refuse("delay_ms", "only eval.delay=model reads it")

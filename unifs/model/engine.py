@@ -10,7 +10,9 @@ Inference intervals may differ from the training ones (any nested schedule with 
 group). Timing covers the whole prediction, from the uint8 observation to the chunk on the host
 (the observation's text is already tokenised). `capture="compile"` or `"graphs"` (`eval.capture`)
 runs each groups-ran pattern as one captured callable over fixed buffers (capture.py); the first
-step runs eagerly and makes those buffers.
+step runs eagerly and makes those buffers. `refresh` (refresh.py, `eval.refresh`) replaces the fixed
+schedule by drift-triggered or random refresh; each history row then also says why each group ran
+("why"), the drift it compared ("drift": group -> value) and the comparison's FLOPs ("check_flops").
 """
 from __future__ import annotations
 
@@ -18,20 +20,28 @@ import time
 
 import torch
 
+from unifs.errors import SpecError
+
 from .capture import CapturedSteps
 from .inputs import Observation
 from .policy import State, UniFSPolicy
-from .schedule import due_groups
+from .refresh import FixedRefresh, Refresh
 
 
 class InferenceEngine:
-    def __init__(self, policy: UniFSPolicy, intervals: list[int], capture: str = "none"):
+    def __init__(self, policy: UniFSPolicy, intervals: list[int], capture: str = "none", refresh: Refresh | None = None):
         self.policy = policy
         self.intervals = policy.schedule.check(intervals, "inference intervals")
+        self.refresh = refresh if refresh is not None else FixedRefresh(policy, self.intervals)
+        if capture != "none" and not self.refresh.upfront:
+            raise SpecError(f"eval.refresh={self.refresh.mode} decides between units which groups run; captured steps "
+                            "need them before the step: use eval.capture=none", "eval.capture")
         self.captured = None if capture == "none" else CapturedSteps(policy, capture)
         self.reset()
 
-    def reset(self) -> None:
+    def reset(self, seed: int | None = None) -> None:
+        """A new episode; `seed` (the episode's) seeds a random refresh."""
+        self.refresh.reset(seed)
         self.t = 0
         # captured steps write into their fixed buffers; step 0 (every group due) overwrites them all
         self.cache: State = self.captured.state if self.captured is not None and self.captured.ready else {}
@@ -44,25 +54,30 @@ class InferenceEngine:
             raise ValueError(f"step() takes one observation without leading dims, got {obs.leading_shape}")
         start, cpu_start = time.perf_counter(), time.process_time()
         device = self.policy.device
-        groups = due_groups(self.intervals, self.t)
+        groups = self.refresh.begin(self.t)  # None: decided between units (drift)
         if self.captured is not None and self.captured.ready:
             chunk = self.captured.step(obs, groups)
         else:
             chunk = self._eager_step(obs, groups)
+        record = self.refresh.end(self.cache)  # keeps what the next drift comparison starts from: timed too
         chunk = chunk.float().cpu()  # a bf16 policy's chunk too
         if device.type == "cuda":
             torch.cuda.synchronize(device)
         self.history.append({
-            "t": self.t, "groups_ran": groups, "ms": (time.perf_counter() - start) * 1e3,
+            "t": self.t, "groups_ran": list(record.groups_ran), "ms": (time.perf_counter() - start) * 1e3,
             "cpu_ms": (time.process_time() - cpu_start) * 1e3,  # all threads of this process; see docs/benchmarks.md
+            "why": list(record.why), "drift": dict(record.drift), "check_flops": record.check_flops,
         })
         self.t += 1
         return chunk
 
-    def _eager_step(self, obs: Observation, groups: list[int]) -> torch.Tensor:
-        due = set(groups)
+    def _eager_step(self, obs: Observation, groups: list[int] | None) -> torch.Tensor:
         self.cache.update(obs.to(self.policy.device).flat())
-        self.policy.run(self.cache, due=lambda unit: unit.group in due)
+        if groups is None:  # the refresh decides as the units come
+            self.policy.run(self.cache, due=lambda unit: self.refresh.due(unit, self.cache), units=self.refresh.order)
+        else:
+            due = set(groups)
+            self.policy.run(self.cache, due=lambda unit: unit.group in due)
         chunk = self.policy.expert.decode(self.cache[f"expert.{len(self.policy.expert.blocks) - 1}"])[0]
         if self.captured is not None:  # the first step: every group ran, so every state key exists
             self.captured.adopt(self.cache, chunk)

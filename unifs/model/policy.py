@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import partial
-from typing import Callable
+from typing import Callable, Sequence
 
 import torch
 import torch.nn.functional as F
@@ -114,10 +114,11 @@ class UniFSPolicy(nn.Module):
 
     def run(self, state: State, due: Callable[[Unit], bool] = lambda u: True,
             after: Callable[[Unit, str, torch.Tensor], torch.Tensor] = lambda u, k, h: h,
-            call: Callable[[Unit, State], torch.Tensor | State] = lambda u, s: u.fn(s)) -> State:
+            call: Callable[[Unit, State], torch.Tensor | State] = lambda u, s: u.fn(s),
+            units: Sequence[Unit] | None = None) -> State:
         """Run the due units in order (`call(unit, state)`), writing `after(unit, key, output)` into
-        `state` (in place)."""
-        for unit in self.units:
+        `state` (in place). `units`: another order of self.units that respects their reads (refresh.py)."""
+        for unit in self.units if units is None else units:
             if not due(unit):
                 continue
             out = call(unit, state)
