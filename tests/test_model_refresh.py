@@ -4,24 +4,39 @@ drift that decides, and the random control's seeding."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import pytest
 import torch
 
 from model_helpers import micro_policy, single_thread, temporal_batch  # noqa: F401
+from unifs.config.compose import load_yaml
 from unifs.errors import SpecError
 from unifs.model import InferenceEngine, Observation
 from unifs.model.refresh import make_refresh, probe_drift, probe_keys, refresh_order
 
 pytestmark = pytest.mark.usefixtures("single_thread")
 INF = math.inf
+REPO = Path(__file__).resolve().parents[1]
 
 
-def run(policy, obs: Observation, refresh=None, intervals=(1, 2, 4, 8, 16), seed=None):
-    engine = InferenceEngine(policy, list(intervals), refresh=refresh)
+def named(schedule: str) -> list[int]:
+    """The intervals of experiments/schedule/NAME.yaml."""
+    return list(load_yaml(REPO / "experiments" / "schedule" / f"{schedule}.yaml")["schedule"]["intervals"])
+
+
+def run(policy, obs: Observation, refresh=None, intervals=None, seed=None):
+    engine = InferenceEngine(policy, list(intervals or named("ratio_16x")), refresh=refresh)
     engine.reset(seed)
     chunks = torch.stack([engine.step(obs[0, t]) for t in range(obs.leading_shape[1])])
     return chunks, engine.history
+
+
+def assert_nested(history: list[dict]) -> None:
+    """Every step runs a prefix 0..m of the groups, group 0 always, with one reason per group that ran."""
+    for h in history:
+        assert h["groups_ran"] == list(range(len(h["groups_ran"]))) and h["groups_ran"][:1] == [0], h
+        assert len(h["why"]) == len(h["groups_ran"]) and h["why"][0] == "every", h
 
 
 def scene(policy, k: int = 24, changes=(0, 5, 6, 13)) -> Observation:
@@ -34,31 +49,75 @@ def scene(policy, k: int = 24, changes=(0, 5, 6, 13)) -> Observation:
     return Observation(held, obs.proprio, obs.text_ids)
 
 
-def test_zero_thresholds_give_the_actions_of_every_group_every_step():
+def test_zero_thresholds_give_the_actions_of_ratio_1x():
     policy = micro_policy()
     obs = scene(policy)
-    fixed, _ = run(policy, obs, intervals=[1] * 5)
-    drift, history = run(policy, obs, make_refresh(policy, "drift", [1] * 5, thresholds=[0] * 5))
+    ones = named("ratio_1x")
+    fixed, _ = run(policy, obs, intervals=ones)
+    drift, history = run(policy, obs, make_refresh(policy, "drift", ones, thresholds=[0] * len(ones)))
     torch.testing.assert_close(drift, fixed, rtol=0, atol=1e-6)
-    assert all(h["groups_ran"] == [0, 1, 2, 3, 4] for h in history)
-    assert all(h["why"] == ["every", "drift", "drift", "drift", "drift"] for h in history[1:])
+    assert all(h["groups_ran"] == list(range(len(ones))) for h in history)
+    assert history[0]["why"] == ["every"] + ["start"] * 4
+    assert all(h["why"] == ["every"] + ["drift"] * 4 for h in history[1:])
+    assert all(set(h["drift"]) == {1, 2, 3, 4} and h["check_flops"] > 0 for h in history[1:])
     sixteen, _ = run(policy, obs)
     assert (sixteen - fixed).abs().max() > 1e-4  # the comparison can fail: caching changes the actions
 
 
-def test_infinite_thresholds_give_the_fixed_schedule_of_the_maximum_intervals():
+def test_infinite_thresholds_give_the_actions_of_ratio_16x():
     policy = micro_policy()
     obs = temporal_batch(policy, k=20, seed=2)
-    fixed, fixed_history = run(policy, obs)
-    refresh = make_refresh(policy, "drift", [1] * 5, thresholds=[0, INF, INF, INF, INF], max_intervals=[1, 2, 4, 8, 16])
+    sixteen = named("ratio_16x")
+    assert sixteen == [1, 2, 4, 8, 16]
+    fixed, fixed_history = run(policy, obs, intervals=sixteen)
+    refresh = make_refresh(policy, "drift", sixteen, thresholds=[0, INF, INF, INF, INF], max_intervals=sixteen)
     drift, history = run(policy, obs, refresh)
     torch.testing.assert_close(drift, fixed, rtol=0, atol=1e-6)
     assert [h["groups_ran"] for h in history] == [h["groups_ran"] for h in fixed_history]
     assert history[0]["why"] == ["every"] + ["start"] * 4
-    assert history[8]["why"] == ["every", "nested", "nested", "max"]  # t = 8: group 3's maximum
-    assert history[2]["drift"] == {1: pytest.approx(history[2]["drift"][1])} and history[2]["check_flops"] > 0
-    ones, _ = run(policy, obs, intervals=[1] * 5)
+    assert history[8]["why"] == ["every", "max", "max", "max"]  # t = 8: groups 1-3 reach their maxima
+    assert set(history[1]["drift"]) == {1} and set(history[2]["drift"]) == {2}  # compared, never reached
+    assert history[16]["drift"] == {} and history[16]["check_flops"] == 0  # every group forced: nothing compared
+    ones, _ = run(policy, obs, intervals=named("ratio_1x"))
     assert (ones - fixed).abs().max() > 1e-4
+
+
+def test_random_refresh_at_probability_1_and_0_gives_the_fixed_schedules():
+    policy = micro_policy()
+    obs = temporal_batch(policy, k=18, seed=5)
+    ones, sixteen = named("ratio_1x"), named("ratio_16x")
+    always, history = run(policy, obs, make_refresh(policy, "random", ones, probs=[1] * 5, seed=3), seed=0)
+    torch.testing.assert_close(always, run(policy, obs, intervals=ones)[0], rtol=0, atol=1e-6)
+    assert all(h["why"] == ["every"] + ["random"] * 4 for h in history[1:])
+    never, history = run(policy, obs, make_refresh(policy, "random", ones, probs=[1, 0, 0, 0, 0],
+                                                   max_intervals=sixteen, seed=3), seed=0)
+    fixed, fixed_history = run(policy, obs, intervals=sixteen)
+    torch.testing.assert_close(never, fixed, rtol=0, atol=1e-6)
+    assert [h["groups_ran"] for h in history] == [h["groups_ran"] for h in fixed_history]
+    assert not any("random" in h["why"] for h in history) and history[1]["why"] == ["every"]
+    assert all(h["drift"] == {} and h["check_flops"] == 0 for h in history)  # a draw reads no features
+
+
+@pytest.mark.parametrize("mode", ["drift", "random"])
+def test_nesting_holds_under_any_thresholds_probabilities_and_maxima(mode):
+    policy = micro_policy()
+    obs = scene(policy, k=30)
+    gen = torch.Generator().manual_seed(11)
+    for max_intervals in ([1, 3, 4, 9, 10], [1, 1, 5, 5, 7], []):
+        values = [0.0] + torch.rand(4, generator=gen).tolist()
+        settings = {"thresholds": [v * 0.1 for v in values]} if mode == "drift" else {"probs": [1.0] + values[1:]}
+        _, history = run(policy, obs, make_refresh(policy, mode, [1] * 5, max_intervals=max_intervals, seed=1,
+                                                   **settings), seed=2)
+        assert_nested(history)
+        last = [0] * 5
+        for h in history[1:]:  # a maximum that passed forces its group, and with it every faster group
+            due = [g for g in range(1, 5) if max_intervals and h["t"] - last[g] >= max_intervals[g]]
+            assert set(due) <= set(h["groups_ran"]), h
+            for g in h["groups_ran"]:
+                last[g] = h["t"]
+            assert all(w == "max" for g, w in enumerate(h["why"]) if g in due)
+        if max_intervals == [1, 3, 4, 9, 10]:
+            assert any("nested" in h["why"] for h in history)  # t = 4: group 2's maximum, group 1 only 1 step old
 
 
 def test_the_probe_of_each_group_is_the_last_faster_layer_it_reads():
@@ -84,7 +143,6 @@ def test_a_group_refreshes_when_its_input_drifted_and_only_after_the_faster_one(
         engine.step(obs[0, t])
         h = engine.history[-1]
         ran = h["groups_ran"]
-        assert ran == list(range(len(ran)))  # nested: a prefix 0..m
         for g, value in h["drift"].items():  # the drift compared is 1 - cos of the probe since the last refresh
             now = [engine.cache[k] for k in probe_keys(policy)[g]]
             assert value == pytest.approx(probe_drift(reference[g], now), abs=1e-6)
@@ -92,6 +150,7 @@ def test_a_group_refreshes_when_its_input_drifted_and_only_after_the_faster_one(
         for g in ran:
             reference[g] = [engine.cache[k].clone() for k in probe_keys(policy)[g]]
     history = engine.history
+    assert_nested(history)
     changed = {5, 6, 13}
     assert all(h["why"][1] == "drift" for h in history if h["t"] in changed)  # a new scene is drift
     quiet = [h for h in history if h["t"] not in changed and h["t"]]

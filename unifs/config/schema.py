@@ -71,7 +71,6 @@ class TrainConfig:
 
 CAPTURES = ("none", "compile", "graphs")  # eval.capture; unifs/model/capture.py runs them
 REFRESH_MODES = ("fixed", "drift", "random")  # eval.refresh; unifs/model/refresh.py runs them
-DELAY_MODES = ("off", "measured", "model")  # eval.delay; unifs/evaluate/delay.py runs them
 
 
 @dataclass
@@ -102,7 +101,7 @@ class EvalConfig:
         False, "evaluate randomly initialised weights (seeded by train.seed) with an identity action normaliser "
         "instead of a trained run: a wiring check; `python -m unifs.evaluate SPEC.yaml` sets it", training=False,
     )
-    # refresh modes and real-time delay (docs/adaptive.md); each knob at its neutral value is what ran before it
+    # refresh modes (docs/method.md, "Drift-triggered refresh"); each knob at its neutral value is what ran before it
     refresh: str = knob(
         "fixed", "which groups run at a step: fixed (the schedule's intervals) | drift (group k >= 1 refreshes when "
         "the drift of its input since its last refresh reaches eval.drift_thresholds[k], or eval.max_intervals[k] "
@@ -122,17 +121,6 @@ class EvalConfig:
         "and no maximum interval forced it; group 0's entry must be 1", training=False, neutral=[],
     )
     refresh_seed: int = knob(0, "random: seed of the draws (with each episode's seed)", training=False, neutral=0)
-    delay: str = knob(
-        "off", "off: the simulator waits for each prediction | measured: it steps on at task.control_freq for "
-        "ceil(measured step latency / control period) steps while the prediction is computed, running the previous "
-        "chunk's remaining actions, else a hold | model: the same with the latency from eval.delay_ms "
-        "(unifs/evaluate/delay.py)", training=False, neutral="off",
-    )
-    delay_ms: list[float] = knob(
-        [], "delay=model: the latency model; one value = every step takes that long (the paper's GPU steps: full "
-        "32.6, fastest 12.3, mean 17.8 ms); one per group = a step takes the sum over the groups that ran",
-        training=False, neutral=[],
-    )
 
 
 @dataclass
@@ -242,7 +230,7 @@ def check_intervals(intervals: list[int], key: str, num_groups: int) -> None:
 
 
 def check_refresh(ev: EvalConfig, num_groups: int, fsa: bool) -> None:
-    """eval.refresh and eval.delay with their lists: known modes, one entry per group, values in range."""
+    """eval.refresh with its lists: a known mode, one entry per group, values in range."""
     def refuse(key: str, why: str) -> None:
         raise SpecError(f"eval.{key}={getattr(ev, key)!r}: {why}", f"eval.{key}")
 
@@ -254,8 +242,6 @@ def check_refresh(ev: EvalConfig, num_groups: int, fsa: bool) -> None:
 
     if ev.refresh not in REFRESH_MODES:
         refuse("refresh", f"expected one of {', '.join(REFRESH_MODES)}")
-    if ev.delay not in DELAY_MODES:
-        refuse("delay", f"expected one of {', '.join(DELAY_MODES)}")
     if ev.refresh == "fixed":
         for key in ("drift_thresholds", "max_intervals", "refresh_probs"):
             if getattr(ev, key):
@@ -284,8 +270,3 @@ def check_refresh(ev: EvalConfig, num_groups: int, fsa: bool) -> None:
                 refuse("refresh_probs", "group 0's must be 1, the others in [0, 1]")
             if ev.drift_thresholds:
                 refuse("drift_thresholds", "only eval.refresh=drift reads it")
-    if ev.delay == "model":
-        if len(ev.delay_ms) not in (1, num_groups) or any(not v >= 0 for v in ev.delay_ms):
-            refuse("delay_ms", f"expected one latency in ms, or one per group ({num_groups}), each >= 0")
-    elif ev.delay_ms:
-        refuse("delay_ms", "only eval.delay=model reads it")
