@@ -52,6 +52,12 @@ def test_eval_labels():
     assert eval_label(load_spec(ROOT / "experiments/baseline.yaml")) == "full-h4"
     assert eval_label(load_spec(UNIFS, ["eval.intervals=[1,1,1,2,2]"])) == "n1-1-1-2-2-h4"
     assert eval_label(load_spec(UNIFS, ["eval.weights=snapshots/step_000500.pt"])) == "train-h4-step_000500"
+    drift = ["eval.refresh=drift", "eval.drift_thresholds=[0,0.02,0.02,.inf,.inf]"]
+    assert eval_label(load_spec(UNIFS, drift)) == "drift-t0.02-0.02-inf-inf-h4"
+    assert eval_label(load_spec(UNIFS, [*drift, "eval.max_intervals=[1,2,8,32,128]"])) == "drift-t0.02-0.02-inf-inf-m2-8-32-128-h4"
+    random = ["eval.refresh=random", "eval.refresh_probs=[1,0.5,0.25,0,0]", "eval.max_intervals=[1,2,8,32,128]"]
+    assert eval_label(load_spec(UNIFS, random)) == "random-p0.5-0.25-0-0-m2-8-32-128-h4"
+    assert eval_label(load_spec(UNIFS, [*random, "eval.refresh_seed=3"])) == "random-p0.5-0.25-0-0-m2-8-32-128-s3-h4"
 
 
 def test_phase_summary_counts_the_memory_decision_among_episodes_that_made_one():

@@ -20,12 +20,19 @@ class ClosedLoopEpisode:
     achieved: int | None = None  # the first suite task the scene showed done (env.achieved()), or None
     success: bool = False
     length: int = 0  # env steps
-    steps: list[dict] = field(default_factory=list)  # per prediction step: ms, groups_ran
+    steps: list[dict] = field(default_factory=list)  # per prediction step: ms, groups_ran, why, drift, checked, check_flops
     drift: list[list[float]] = field(default_factory=list)  # per transition, per layer
     drift_layers: list[str] = field(default_factory=list)
     frames: list[np.ndarray] = field(default_factory=list)  # (n_cams, H, W, 3) per prediction step, if kept
     chunks: list[np.ndarray] = field(default_factory=list)  # executed (T, D) chunks, if kept
     milestones: dict = field(default_factory=dict)  # phases reached (Swap: first cube placed, second pick)
+
+
+def step_row(record: dict) -> dict:
+    """What an episode keeps of an engine history row (InferenceEngine.step)."""
+    return {"ms": float(record["ms"]), "groups_ran": list(record["groups_ran"]), "why": list(record["why"]),
+            "drift": {int(g): float(v) for g, v in record["drift"].items()}, "checked": list(record["checked"]),
+            "check_flops": int(record["check_flops"])}
 
 
 def run_episode(env, engine, normalizer, make_observation, *, cameras: list[str], slot: EpisodeSlot, max_steps: int,
@@ -36,12 +43,12 @@ def run_episode(env, engine, normalizer, make_observation, *, cameras: list[str]
                            suite_task=slot.task)
     drift = DriftRecorder()
     obs = env.reset(slot.seed, init_state=slot.init_state)
-    engine.reset()
+    engine.reset(slot.seed)  # a random refresh draws from (eval.refresh_seed, the episode's seed)
     while ep.length < max_steps and not ep.success:
         with torch.inference_mode():
             chunk = engine.step(make_observation(obs))
         record = engine.history[-1]
-        ep.steps.append({"ms": float(record["ms"]), "groups_ran": list(record["groups_ran"])})
+        ep.steps.append(step_row(record))
         drift.add(engine.last_hidden)
         actions = normalizer.unnormalize(chunk.float().cpu().numpy())
         if keep_frames:

@@ -14,9 +14,14 @@ from unifs.evaluate.latency import latency_summary, pattern_name
 
 
 def write_latency_csv(path: Path, episodes: list[ClosedLoopEpisode]) -> None:
-    lines = ["episode,step,ms,groups_ran"]
+    """One row per prediction step: its latency, the groups that ran and why each did (in the same
+    order: every, start, schedule, drift, max, nested, random; unifs/model/refresh.py), the drift each
+    compared group read ("1=0.0123 2=0.0040") and the comparisons' FLOPs."""
+    lines = ["episode,step,ms,groups_ran,why,drift,check_flops"]
     for ep in episodes:
-        lines += [f"{ep.index},{i},{s['ms']:.4f},{pattern_name(s['groups_ran'])}" for i, s in enumerate(ep.steps)]
+        lines += [f"{ep.index},{i},{s['ms']:.4f},{pattern_name(s['groups_ran'])},{'+'.join(s['why'])},"
+                  f"{' '.join(f'{g}={v:.6g}' for g, v in sorted(s['drift'].items()))},{s['check_flops']}"
+                  for i, s in enumerate(ep.steps)]
     atomic_write_text(path, "\n".join(lines) + "\n")
 
 

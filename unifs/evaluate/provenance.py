@@ -31,17 +31,20 @@ def versions(protocol: Protocol) -> dict[str, str]:
     return {"torch": torch.__version__, **protocol.versions()}
 
 
-def schedule_speedup(spec: Spec, intervals: list[int]) -> float:
-    """Full-step FLOPs over mean FLOPs per step of one cycle, counted on an untrained copy of the model."""
+def group_costs(spec: Spec) -> list[int]:
+    """FLOPs of each frequency group for one observation, counted on an untrained copy of the model."""
     from unifs.model import build_policy
-    from unifs.model.flops import example_observation, group_flops, theoretical_speedup, unit_flops
+    from unifs.model.flops import example_observation, group_flops, unit_flops
 
     policy = build_policy(spec)
-    per_group = group_flops(policy, unit_flops(policy, example_observation(policy, cams=len(spec.task.cameras))))
-    return theoretical_speedup(per_group, intervals)
+    return group_flops(policy, unit_flops(policy, example_observation(policy, cams=len(spec.task.cameras))))
 
 
 def provenance(spec: Spec, protocol: Protocol, intervals: list[int]) -> dict:
-    """The eval.json fields of this module."""
-    return {"theoretical_speedup": schedule_speedup(spec, intervals), "versions": versions(protocol),
-            "git_commit": git_commit(), "device": pick_device(spec.train.device).type}
+    """The eval.json fields of this module: `theoretical_speedup` is full-step FLOPs over the mean FLOPs
+    per step of one cycle of `intervals`; `group_flops` the FLOPs of each group."""
+    from unifs.model.flops import theoretical_speedup
+
+    per_group = group_costs(spec)
+    return {"theoretical_speedup": theoretical_speedup(per_group, intervals), "group_flops": per_group,
+            "versions": versions(protocol), "git_commit": git_commit(), "device": pick_device(spec.train.device).type}

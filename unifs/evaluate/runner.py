@@ -21,13 +21,26 @@ from unifs.envs import EpisodeSlot, protocol_of
 from unifs.evaluate.closed_loop import ClosedLoopEpisode, run_episode
 from unifs.evaluate.outputs import eval_report, write_drift, write_eval_json, write_latency_csv, write_trace, write_video
 from unifs.evaluate.provenance import provenance
+from unifs.evaluate.refresh_report import refresh_summary
 from unifs.evaluate.weights import load_trained, weights_info
+
+
+def refresh_tag(spec: Spec) -> str:
+    """A drift or random refresh's settings in a label, e.g. drift-t0.02-0.02-inf-inf-m2-8-32-128
+    (group 0's entries, always 0 or 1, left out)."""
+    ev = spec.eval
+    values = ev.drift_thresholds if ev.refresh == "drift" else ev.refresh_probs
+    tag = f"{ev.refresh}-{'t' if ev.refresh == 'drift' else 'p'}" + "-".join(f"{v:g}" for v in values[1:])
+    tag += "-m" + "-".join(map(str, ev.max_intervals[1:])) if ev.max_intervals else ""
+    return tag + (f"-s{ev.refresh_seed}" if ev.refresh == "random" and ev.refresh_seed else "")
 
 
 def eval_label(spec: Spec) -> str:
     if spec.eval.label:
         return spec.eval.label
-    if spec.eval.intervals and spec.eval.schedule in ("", "custom"):
+    if spec.eval.refresh != "fixed":
+        schedule = refresh_tag(spec)
+    elif spec.eval.intervals and spec.eval.schedule in ("", "custom"):
         schedule = "n" + "-".join(map(str, spec.eval.intervals))
     else:
         schedule = spec.eval.schedule or ("train" if spec.components.fsa else "full")
@@ -42,12 +55,14 @@ def evaluate_episodes(spec: Spec, run_dir: Path, slots: list[EpisodeSlot], threa
     plays its slot's task with that task's instruction, or with the slot's own when it has one."""
     from unifs.envs import make_env
     from unifs.model import InferenceEngine
+    from unifs.model.refresh import refresh_of_spec
 
     if threads:
         torch.set_num_threads(threads)
     device = pick_device(spec.train.device)
     policy, normalizer = load_trained(spec, run_dir, device)
-    engine = InferenceEngine(policy, spec.inference_intervals(), capture=spec.eval.capture)
+    engine = InferenceEngine(policy, spec.inference_intervals(), capture=spec.eval.capture,
+                             refresh=refresh_of_spec(policy, spec))
     max_steps = protocol_of(spec.task).max_steps(spec.eval.max_steps)
     env = make_env(spec.task, slots[0].task)
     tokens: dict[str, torch.Tensor] = {}
@@ -93,6 +108,12 @@ def run_all(spec: Spec, run_dir: Path, slots: list[EpisodeSlot] | None = None,
     return sorted((ep for part in parts for ep in part), key=lambda ep: ep.index)
 
 
+def schedule_name(spec: Spec) -> str:
+    if not spec.components.fsa:
+        return "none (FSA off)"
+    return refresh_tag(spec) if spec.eval.refresh != "fixed" else spec.eval.schedule or spec.schedule.name
+
+
 def evaluate(spec: Spec, run_dir: Path) -> Path:
     """Run spec.eval.episodes episodes and write RUN_DIR/eval/<label>/."""
     out = run_dir / "eval" / eval_label(spec)
@@ -103,15 +124,19 @@ def evaluate(spec: Spec, run_dir: Path) -> Path:
     seconds = time.perf_counter() - start
     out.mkdir(parents=True, exist_ok=True)  # only now: a failed evaluation leaves no empty directory
     intervals = spec.inference_intervals()
+    origin = provenance(spec, protocol, intervals)
+    refresh = refresh_summary([s for ep in episodes for s in ep.steps], origin["group_flops"], spec.eval, intervals)
+    if spec.eval.refresh != "fixed":  # no fixed cycle: the schedule is the maxima, the speedup the steps that ran
+        intervals = list(spec.eval.max_intervals)
+        origin["theoretical_speedup"] = refresh["speedup"]
     meta = {
         "label": out.name, "run_dir": str(run_dir), "training_hash": training_hash(spec), "task": spec.task.name,
-        "schedule": {"name": (spec.eval.schedule or spec.schedule.name) if spec.components.fsa else "none (FSA off)",
-                     "intervals": intervals},
+        "schedule": {"name": schedule_name(spec), "intervals": intervals},
         "weights": weights, "untrained": spec.eval.untrained, "capture": spec.eval.capture,
         "eval_seconds": round(seconds, 1), "workers": spec.eval.workers,
         "exec_horizon": spec.eval.exec_horizon, "seed": spec.eval.seed, "max_steps": protocol.max_steps(spec.eval.max_steps),
         "components": {"fsa": spec.components.fsa, "lvi": spec.components.lvi, "mls": spec.components.mls},
-        **provenance(spec, protocol, intervals), "protocol": protocol.summary(),
+        **origin, "refresh": refresh, "protocol": protocol.summary(),
     }
     write_latency_csv(out / "latency.csv", episodes)
     write_drift(out / "drift.npz", episodes, len(intervals))

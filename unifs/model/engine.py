@@ -12,7 +12,8 @@ group). Timing covers the whole prediction, from the uint8 observation to the ch
 runs each groups-ran pattern as one captured callable over fixed buffers (capture.py); the first
 step runs eagerly and makes those buffers. `refresh` (refresh.py, `eval.refresh`) replaces the fixed
 schedule by drift-triggered or random refresh; each history row then also says why each group ran
-("why"), the drift it compared ("drift": group -> value) and the comparison's FLOPs ("check_flops").
+("why"), the drift it compared ("drift": group -> value), the groups decided by a comparison or a draw
+("checked") and the comparisons' FLOPs ("check_flops").
 """
 from __future__ import annotations
 
@@ -66,7 +67,8 @@ class InferenceEngine:
         self.history.append({
             "t": self.t, "groups_ran": list(record.groups_ran), "ms": (time.perf_counter() - start) * 1e3,
             "cpu_ms": (time.process_time() - cpu_start) * 1e3,  # all threads of this process; see docs/benchmarks.md
-            "why": list(record.why), "drift": dict(record.drift), "check_flops": record.check_flops,
+            "why": list(record.why), "drift": dict(record.drift), "checked": list(record.checked),
+            "check_flops": record.check_flops,
         })
         self.t += 1
         return chunk

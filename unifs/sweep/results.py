@@ -25,14 +25,23 @@ def result_row(p: Planned) -> dict | None:
         "row": p.row.axes.get("row", p.row.label), "label": p.row.label, "task": ev["task"],
         "train_seed": p.spec.train.seed, **{k: str(v).lower() for k, v in ev["components"].items()},
         "schedule": ev["schedule"]["name"], "intervals": "-".join(map(str, intervals)),
-        "ratio": max(intervals) // min(intervals), "exec_horizon": ev["exec_horizon"], "episodes": ev["episodes"],
+        "ratio": max(intervals) // min(intervals) if intervals else 0, "exec_horizon": ev["exec_horizon"], "episodes": ev["episodes"],
         "successes": sum(e["success"] for e in ev["per_episode"]), "success_rate": round(ev["success_rate"], 4),
         "mean_task_success_rate": round(ev.get("mean_task_success_rate", ev["success_rate"]), 4),
         **{f"latency_{k}_ms": round(lat[k], 3) for k in ("mean", "min", "max", "p50", "p95")},
         "theoretical_speedup": round(ev["theoretical_speedup"], 3),
         "train_minutes": minutes(ev["weights"].get("train_seconds")), "eval_minutes": minutes(ev.get("eval_seconds")),
-        "training_hash": p.hash, "eval_dir": str(p.eval_dir), **suite,
+        "training_hash": p.hash, "eval_dir": str(p.eval_dir), **refresh_columns(ev), **suite,
     }
+
+
+def refresh_columns(ev: dict) -> dict:
+    """The REFRESH_COLUMNS of an eval.json (blank where it predates eval.refresh)."""
+    refresh = ev.get("refresh")
+    if not refresh:
+        return {"refresh": "", "flops_per_step": "", "drift_share": ""}
+    return {"refresh": refresh["mode"], "flops_per_step": round(refresh["flops_per_step"]),
+            "drift_share": round(refresh["drift_share"], 4)}
 
 
 def minutes(seconds: float | None) -> float | str:
