@@ -68,11 +68,42 @@ def test_eval_only_rows_share_one_training(tmp_path):
 
 
 def test_shipped_sweeps_expand_and_validate(tmp_path):
-    counts = {"smoke": (2, 4), "ablation": (16, 16), "seeds": (36, 36), "freq_ratio": (1, 9)}
+    counts = {"smoke": (2, 4), "ablation": (16, 16), "seeds": (36, 36), "freq_ratio": (1, 9), "adaptive": (1, 353)}
     for name, (n_train, n_eval) in counts.items():
         s = load_sweep(ROOT / "sweeps" / f"{name}.yaml")
         trains, evals = jobs_of(s, plan_rows(s, tmp_path / "runs"))
         assert (len(trains), len(evals)) == (n_train, n_eval), name
+
+
+def nested_power_of_two_schedules(groups: int, top: int) -> set[tuple[int, ...]]:
+    """Every [1, a1, ..., aK-1] with powers of two up to `top`, each dividing the next."""
+    out = {(1,)}
+    for _ in range(groups - 1):
+        out = {s + (s[-1] * 2 ** k,) for s in out for k in range(top.bit_length()) if s[-1] * 2 ** k <= top}
+    return out
+
+
+def test_adaptive_sweep_is_every_fixed_schedule_the_drift_grid_and_random_controls(tmp_path):
+    s = load_sweep(ROOT / "sweeps" / "adaptive.yaml")
+    planned = plan_rows(s, tmp_path / "runs")
+    trains, evals = jobs_of(s, planned)
+    assert len(trains) == 1 and len(evals) == len(planned) == len({p.eval_dir for p in planned})
+    by_mode: dict[str, list] = {}
+    for p in planned:
+        by_mode.setdefault(p.spec.eval.refresh, []).append(p)
+    fixed = [tuple(p.spec.inference_intervals()) for p in by_mode["fixed"]]
+    assert len(fixed) == len(set(fixed))
+    powers = nested_power_of_two_schedules(5, 128)
+    assert len(powers) == 330 and powers <= set(fixed)  # every one, from 1x to 128x
+    named = {tuple(yaml.safe_load(f.read_text())["schedule"]["intervals"]) for f in (ROOT / "experiments" / "schedule").glob("*.yaml")}
+    assert set(fixed) == powers | named  # and the named ones (ratio_24x is not a power of two)
+    drift, random = by_mode["drift"], by_mode["random"]
+    thresholds = {p.spec.eval.drift_thresholds[1] for p in drift}
+    maxima = {tuple(p.spec.eval.max_intervals) for p in drift + random}
+    assert len(thresholds) >= 5 and len(drift) == len(thresholds) * len(maxima)
+    assert maxima == {(1, 2, 4, 8, 16), (1, 8, 32, 64, 128)} and len(random) >= 2 * len(maxima)
+    assert all(len(set(p.spec.eval.drift_thresholds[1:])) == 1 for p in drift)
+    assert all(p.spec.eval.episodes == 50 and p.spec.eval.seed == planned[0].spec.eval.seed for p in planned)
 
 
 def test_progress_eta_times_each_kind_by_its_own_jobs(capsys):

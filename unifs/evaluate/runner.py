@@ -111,7 +111,9 @@ def run_all(spec: Spec, run_dir: Path, slots: list[EpisodeSlot] | None = None,
 def schedule_name(spec: Spec) -> str:
     if not spec.components.fsa:
         return "none (FSA off)"
-    return refresh_tag(spec) if spec.eval.refresh != "fixed" else spec.eval.schedule or spec.schedule.name
+    if spec.eval.refresh != "fixed":
+        return refresh_tag(spec)
+    return spec.eval.schedule or ("custom" if spec.eval.intervals else spec.schedule.name)  # eval.intervals: no name
 
 
 def evaluate(spec: Spec, run_dir: Path) -> Path:

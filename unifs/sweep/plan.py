@@ -76,8 +76,8 @@ def training_detail(spec: Spec) -> str:
 def eval_detail(spec: Spec) -> str:
     from unifs.evaluate.runner import refresh_tag
 
-    schedule = schedule_text(spec.inference_intervals(), spec.eval.schedule or spec.schedule.name) if spec.components.fsa \
-        else "every interval 1 (FSA off)"
+    name = spec.eval.schedule or ("custom" if spec.eval.intervals else spec.schedule.name)
+    schedule = schedule_text(spec.inference_intervals(), name) if spec.components.fsa else "every interval 1 (FSA off)"
     if spec.eval.refresh != "fixed":
         schedule = f"{spec.eval.refresh} refresh ({refresh_tag(spec)})"
     return f"{spec.eval.episodes} episodes at {schedule}, exec horizon {spec.eval.exec_horizon}"
