@@ -244,6 +244,9 @@ class Result:
     label: str     # the sweep row's label (unique in a sweep; `row` repeats across tasks and schedules)
     mean_task_success_rate: float | None = None  # a suite's mean over its tasks (None in older files)
     per_task: dict[str, float] = field(default_factory=dict)  # a suite task -> its success rate; {} for one task
+    refresh: str = ""  # fixed | drift | random; "" in files from before eval.refresh
+    flops_per_step: float | None = None  # mean FLOPs of the groups that ran (None in older files)
+    drift_share: float | None = None  # share of slow-group refreshes that drift triggered
 
     @property
     def task_success(self) -> float:
@@ -288,7 +291,8 @@ def load_results(sweep_dir: Path) -> list[Result]:
                        float(r["success_rate"]), _float(r["latency_mean_ms"]), _float(r["theoretical_speedup"]),
                        located(r["eval_dir"], sweep_dir), r["label"], _optional(r.get("mean_task_success_rate")),
                        {k[len(PER_TASK_PREFIX):]: float(v) for k, v in r.items()
-                        if k and k.startswith(PER_TASK_PREFIX) and v and v.strip()})
+                        if k and k.startswith(PER_TASK_PREFIX) and v and v.strip()},
+                       (r.get("refresh") or "").strip(), _optional(r.get("flops_per_step")), _optional(r.get("drift_share")))
                 for r in rows]
     except ValueError as e:
         raise InputError(f"{path}: {e}; rewrite it with {producer}") from e

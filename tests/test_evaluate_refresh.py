@@ -102,3 +102,23 @@ def test_bad_refresh_settings_are_refused_naming_the_key(overrides, key):
     with pytest.raises(SpecError) as err:
         load_spec(UNIFS, overrides)
     assert err.value.key == key and key in str(err.value)
+
+
+def test_the_sweep_results_of_the_modes_feed_the_frontier(evaluated, tmp_path):
+    """results.csv as the sweep writes it from these evaluations, then analysis.frontier on it."""
+    from analysis import frontier
+    from unifs.config import training_hash
+    from unifs.sweep.expand import Row
+    from unifs.sweep.plan import Planned
+    from unifs.sweep.results import write_results
+
+    planned = [Planned(Row(mode, {"setting": mode}, tuple(MODES[mode])), spec, training_hash(spec), out.parent.parent, out)
+               for mode, (spec, out) in evaluated.items()]
+    rows = write_results(tmp_path, planned)
+    assert [r["refresh"] for r in rows] == list(MODES)
+    assert rows[1]["drift_share"] == pytest.approx(0.4) and rows[1]["intervals"] == "1-4-4-8-16"
+    assert frontier.main([str(tmp_path)]) == 0
+    with open(tmp_path / "analysis" / "frontier.csv", newline="") as f:
+        out = {r["label"]: r for r in csv.DictReader(f)}
+    assert out["drift"]["matched_random_probs"] == "[1,1,0,0,0]"  # group 1 at every comparison, the rest never
+    assert float(out["drift"]["flops_per_step"]) == pytest.approx(rows[1]["flops_per_step"], abs=0.5)

@@ -143,6 +143,11 @@ def test_analysis_follows_what_the_rows_vary(monkeypatch, tmp_path):
     ran.clear()
     sweep_main.run_analysis(tmp_path, [row("baseline", "false", 1), row("UniFS", "true", 16)])
     assert ran == ["analysis.ablation_table", "analysis.paired"]  # ratios differ too, but across methods: no curve
+    ran.clear()
+    adaptive = [{**row("fixed", "true", 16), "refresh": "fixed"}, {**row("drift", "true", 16), "refresh": "drift"},
+                {**row("fixed1", "true", 1), "refresh": "fixed"}]
+    sweep_main.run_analysis(tmp_path, adaptive)
+    assert ran == ["analysis.frontier", "analysis.paired"]  # drift rows are no ratio: no frequency-ratio curve
 
 
 def test_jobs_ended_by_ctrl_c_or_sigterm_are_stopped_others_failed(tmp_path):

@@ -74,8 +74,11 @@ def run_analysis(out_dir: Path, rows: list[dict]) -> None:
     components = {(r["fsa"], r["lvi"], r["mls"]) for r in rows}
     if len(components) > 1 and len(set(cells)) == len(cells):  # rows differ in components, one result per cell
         commands.append("analysis.ablation_table")
-    if len(components) == 1 and len({r["ratio"] for r in rows}) > 1:  # one method at several schedules
+    adaptive = any(r.get("refresh") in ("drift", "random") for r in rows)  # eval.refresh beside fixed schedules
+    if len(components) == 1 and len({r["ratio"] for r in rows}) > 1 and not adaptive:  # one method, several schedules
         commands.append("analysis.freq_ratio")
+    if adaptive and len({r["task"] for r in rows}) == 1:
+        commands.append("analysis.frontier")
     if len(rows) > len({(r["task"], r["train_seed"]) for r in rows}):  # rows to compare on the same episodes
         commands.append("analysis.paired")
     for module in commands:
