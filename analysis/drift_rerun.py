@@ -7,7 +7,11 @@ Time line "step" (prediction steps). Entities:
   action/dim_<k>       the chunk's first action, one scalar series per dimension
   groups/<g>           1 when layer group g ran at that step, else 0
   latency/ms           that step's latency
-  log/groups_ran       a text line per step: which groups ran and how long it took
+  log/groups_ran       a text line per step: which groups ran, why each did, the drift compared, how long it took
+With eval.refresh=drift (trace.npz's refresh_drift; traces from before it lack these):
+  refresh/drift/<g>     the drift of group g's input since its last refresh, at each step it was compared
+  refresh/threshold/<g> group g's threshold (eval.drift_thresholds), where finite
+  refresh/by_drift/<g>  1 at the steps where that drift refreshed group g, else 0
 
 `serve` sends the same recordings to the Rerun web viewer instead of a file: a gRPC server holds them,
 rerun-sdk's own web viewer is served over HTTP, and any browser that can reach both ports (through an
@@ -54,11 +58,13 @@ def groups_matrix(patterns: Sequence[str]) -> np.ndarray:
     return m
 
 
-def blueprint(cameras: Sequence[str]) -> rrb.Blueprint:
+def blueprint(cameras: Sequence[str], refresh: bool = False) -> rrb.Blueprint:
     cams = [rrb.Spatial2DView(origin=entity("camera", c), name=c) for c in cameras]
+    views = [rrb.TimeSeriesView(origin="refresh", name="drift refresh: drift compared, threshold, triggers")] if refresh else []
     plots = rrb.Vertical(
         rrb.TimeSeriesView(origin="drift", name="drift per layer"),
         rrb.TimeSeriesView(origin="groups", name="groups ran"),
+        *views,
         rrb.TimeSeriesView(origin="latency", name="latency (ms)"),
         rrb.TimeSeriesView(origin="action", name="first action of the chunk"),
         rrb.TensorView(origin="action/chunk", name="action chunk"),
@@ -88,6 +94,40 @@ def log_series(rec: rr.RecordingStream, trace: dict[str, np.ndarray]) -> None:
     first = np.asarray(trace["chunks"], dtype=float)[:, 0, :]
     for k in range(first.shape[1]):
         send_series(rec, entity("action", f"dim_{k}"), np.arange(first.shape[0]), first[:, k], f"dim {k}")
+    if has_refresh(trace):
+        log_refresh(rec, trace)
+
+
+def has_refresh(trace: dict[str, np.ndarray]) -> bool:
+    """The trace has the drift compared by a drift refresh (eval.refresh=drift) at some step."""
+    return "refresh_drift" in trace and bool(np.isfinite(np.asarray(trace["refresh_drift"], dtype=float)).any())
+
+
+def log_refresh(rec: rr.RecordingStream, trace: dict[str, np.ndarray]) -> None:
+    """refresh/*: per group, the drift compared at each step, its threshold, and the steps drift refreshed it."""
+    drift = np.asarray(trace["refresh_drift"], dtype=float)
+    why = [str(w).split("+") for w in trace["why"]]
+    thresholds = np.asarray(trace.get("refresh_thresholds", []), dtype=float)
+    steps = np.arange(drift.shape[0])
+    for g in range(1, drift.shape[1]):
+        seen = np.isfinite(drift[:, g])
+        if not seen.any():
+            continue
+        send_series(rec, entity("refresh", "drift", str(g)), steps[seen], drift[seen, g], f"group {g} drift")
+        if g < len(thresholds) and np.isfinite(thresholds[g]):
+            send_series(rec, entity("refresh", "threshold", str(g)), steps, np.full(len(steps), thresholds[g]),
+                        f"group {g} threshold")
+        by_drift = [float(len(w) > g and w[g] == "drift") for w in why]
+        send_series(rec, entity("refresh", "by_drift", str(g)), steps, by_drift, f"group {g} refreshed by drift")
+
+
+def step_text(trace: dict[str, np.ndarray], i: int) -> str:
+    """The log line of step i: groups, why each ran and the drift compared (where the trace has them), ms."""
+    reasons = f" ({trace['why'][i]})" if "why" in trace else ""
+    drift = np.asarray(trace["refresh_drift"][i], dtype=float) if "refresh_drift" in trace else np.array([])
+    compared = ", ".join(f"group {g} {v:.4g}" for g, v in enumerate(drift) if np.isfinite(v))
+    return (f"step {i}: groups {trace['groups_ran'][i]} ran{reasons}, "
+            + (f"drift compared: {compared}, " if compared else "") + f"{float(trace['ms'][i]):.2f} ms")
 
 
 def log_steps(rec: rr.RecordingStream, trace: dict[str, np.ndarray]) -> None:
@@ -99,15 +139,14 @@ def log_steps(rec: rr.RecordingStream, trace: dict[str, np.ndarray]) -> None:
         if i < chunks.shape[0]:
             rec.log("action/chunk", rr.Tensor(np.asarray(chunks[i], dtype=np.float32), dim_names=["t", "dim"]))
         if i < len(trace["ms"]):
-            rec.log("log/groups_ran", rr.TextLog(f"step {i}: groups {trace['groups_ran'][i]} ran, "
-                                                  f"{float(trace['ms'][i]):.2f} ms"))
+            rec.log("log/groups_ran", rr.TextLog(step_text(trace, i)))
 
 
 def write_recording(trace: dict[str, np.ndarray], path: Path, name: str) -> Path:
     """Write one recording to `path` (atomically) and return it."""
     rec = rr.RecordingStream("unifs_drift", recording_id=f"unifs_drift/{name}")
     with atomic_path(path) as tmp:
-        rec.save(tmp, default_blueprint=blueprint([str(c) for c in trace["cameras"]]))
+        rec.save(tmp, default_blueprint=blueprint([str(c) for c in trace["cameras"]], has_refresh(trace)))
         log_series(rec, trace)
         log_steps(rec, trace)
         rec.disconnect()  # flushes and finalises the file (footer), before the rename
@@ -178,7 +217,7 @@ def serve(traces: Sequence[dict[str, np.ndarray]], names: Sequence[str], web_por
     streams, url = [], ""
     for trace, name in zip(traces, names):
         rec = rr.RecordingStream("unifs_drift", recording_id=f"unifs_drift/{name}")
-        layout = blueprint([str(c) for c in trace["cameras"]])
+        layout = blueprint([str(c) for c in trace["cameras"]], has_refresh(trace))
         if not url:  # the first recording starts the server; the others send into it
             url = rec.serve_grpc(grpc_port=grpc_port, default_blueprint=layout)
         else:

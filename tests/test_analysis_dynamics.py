@@ -10,7 +10,7 @@ import pytest
 
 from analysis import cosine_dynamics, timing
 from analysis.io import InputError, load_drift, load_latency
-from proc_helpers import PYTHON, child_env, run
+from proc_helpers import PYTHON, ROOT, child_env, run
 
 LAYERS = ["vision.0", "llm.0", "llm.1"]
 NAN = np.nan
@@ -39,8 +39,16 @@ def pdf_ok(path: Path) -> None:
     assert data[:5] == b"%PDF-" and len(data) > 2048, path
 
 
+# a drift refresh (eval.refresh=drift) over the same PATTERNS: thresholds [0, 0.02, 0.1]
+WHY = ["every+start+start", "every", "every+drift", "every", "every+drift+max", "every"]
+REFRESH_DRIFT = np.full((len(PATTERNS), 3), np.nan, dtype=np.float32)
+REFRESH_DRIFT[1:, 1] = [0.01, 0.05, 0.005, 0.04, 0.001]  # group 1 compared after every step's group 0 ...
+REFRESH_DRIFT[2, 2] = 0.03  # ... group 2 only where group 1 refreshed by drift (step 4: by its maximum)
+THRESHOLDS = [0.0, 0.02, 0.1]
+
+
 def make_eval(run: Path, label: str = "unifs", components: tuple[bool, bool, bool] = (True, True, True),
-              trace: bool = True) -> Path:
+              trace: bool = True, refresh: bool = False) -> Path:
     d = run / "eval" / label
     d.mkdir(parents=True)
     steps = len(PATTERNS)
@@ -58,7 +66,9 @@ def make_eval(run: Path, label: str = "unifs", components: tuple[bool, bool, boo
             d / "trace.npz", frames=rng.integers(0, 255, (steps, 2, 8, 12, 3), dtype=np.uint8),
             chunks=rng.random((steps, 4, 7)), cameras=np.array(["agentview", "robot0_eye_in_hand"]),
             ms=np.array(MS), groups_ran=np.array(PATTERNS), drift=TRACE_DRIFT,
-            layers=np.array(LAYERS), success=np.array(True), episode=np.array(0))
+            layers=np.array(LAYERS), success=np.array(True), episode=np.array(0),
+            **({"why": np.array(WHY), "refresh_drift": REFRESH_DRIFT, "refresh_thresholds": np.array(THRESHOLDS)}
+               if refresh else {}))
     return d
 
 
@@ -127,6 +137,31 @@ def test_rerun_recording_loads_back(tmp_path: Path) -> None:
     assert sorted(series["/drift/vision.0"]) == [(1, 1.0), (2, 2.0), (3, 3.0), (4, 4.0), (5, 5.0)]
     assert sorted(series["/groups/1"]) == [(i, float("1" in p)) for i, p in enumerate(PATTERNS)]
     assert not list(out.glob(".*tmp*"))
+    assert not any(e.startswith("/refresh") for e in entities)  # a fixed schedule compares no drift
+
+
+def test_rerun_recording_shows_when_drift_refreshed_each_group(tmp_path: Path) -> None:
+    run = tmp_path / "run"
+    make_eval(run, refresh=True)
+    out = tmp_path / "out"
+    assert cosine_dynamics.main([str(run), "--out", str(out), "--rerun"]) == 0
+    entities, series, _ = read_recording(out / "drift.rrd")
+    assert {"/refresh/drift/1", "/refresh/drift/2", "/refresh/threshold/1", "/refresh/by_drift/1"} <= set(entities)
+    close = lambda pairs: [(t, pytest.approx(v)) for t, v in sorted(pairs)]  # noqa: E731  (float32 drift)
+    assert sorted(series["/refresh/drift/1"]) == close([(1, 0.01), (2, 0.05), (3, 0.005), (4, 0.04), (5, 0.001)])
+    assert sorted(series["/refresh/drift/2"]) == close([(2, 0.03)])  # compared once, below its threshold
+    assert sorted(series["/refresh/by_drift/1"]) == [(0, 0.0), (1, 0.0), (2, 1.0), (3, 0.0), (4, 1.0), (5, 0.0)]
+    assert sorted(series["/refresh/by_drift/2"]) == [(i, 0.0) for i in range(6)]
+    assert len(series["/refresh/threshold/1"]) == 6 and all(v == pytest.approx(0.02) for _, v in series["/refresh/threshold/1"])
+
+
+def test_rerun_step_lines_say_why_and_what_drift_was_compared() -> None:
+    from analysis.drift_rerun import step_text
+
+    trace = {"groups_ran": np.array(PATTERNS), "ms": np.array(MS), "why": np.array(WHY), "refresh_drift": REFRESH_DRIFT}
+    assert step_text(trace, 2) == ("step 2: groups 0+1 ran (every+drift), drift compared: group 1 0.05, group 2 0.03, "
+                                   "20.00 ms")
+    assert step_text({"groups_ran": np.array(PATTERNS), "ms": np.array(MS)}, 0) == "step 0: groups 0+1+2 ran, 30.00 ms"
 
 
 def test_recording_names() -> None:
@@ -250,8 +285,8 @@ def test_serve_gives_the_web_viewer_and_the_recording_over_http(tmp_path: Path) 
     import urllib.request
 
     make_eval(tmp_path / "run", "unifs")
-    env = {**os.environ, "RERUN_TELEMETRY": "0"}
-    proc = subprocess.Popen([sys.executable, "-m", "analysis.cosine_dynamics", str(tmp_path / "run"), "--serve",
+    env = child_env(RERUN_TELEMETRY="0")
+    proc = subprocess.Popen([PYTHON, "-m", "analysis.cosine_dynamics", str(tmp_path / "run"), "--serve",
                              "--web-port", "0", "--grpc-port", "0", "--out", str(tmp_path / "o")], cwd=ROOT, env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:

@@ -122,3 +122,19 @@ def test_the_sweep_results_of_the_modes_feed_the_frontier(evaluated, tmp_path):
         out = {r["label"]: r for r in csv.DictReader(f)}
     assert out["drift"]["matched_random_probs"] == "[1,1,0,0,0]"  # group 1 at every comparison, the rest never
     assert float(out["drift"]["flops_per_step"]) == pytest.approx(rows[1]["flops_per_step"], abs=0.5)
+
+
+def test_trace_holds_why_and_the_compared_drift_for_the_rerun_recording(evaluated, tmp_path):
+    import numpy as np
+
+    from analysis import drift_rerun
+    from analysis.io import load_trace
+
+    fixed, drift = (load_trace(evaluated[m][1]) for m in ("fixed", "drift"))
+    assert np.isnan(fixed["refresh_drift"]).all() and not drift_rerun.has_refresh(fixed)
+    rows = latency_rows(evaluated["drift"][1])
+    assert list(drift["why"]) == [r["why"] for r in rows]
+    compared = [" ".join(f"{g}={v:.6g}" for g, v in enumerate(step) if np.isfinite(v)) for step in drift["refresh_drift"]]
+    assert compared == [r["drift"] for r in rows]
+    assert list(drift["refresh_thresholds"]) == [0, 0, np.inf, np.inf, np.inf]
+    assert drift_rerun.write_recording(drift, tmp_path / "drift.rrd", "drift").stat().st_size > 0

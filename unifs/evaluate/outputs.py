@@ -49,12 +49,25 @@ def write_drift(path: Path, episodes: list[ClosedLoopEpisode], num_groups: int) 
     ))
 
 
-def write_trace(path: Path, ep: ClosedLoopEpisode, cameras: list[str]) -> None:
-    """Frames, executed chunks and groups of one episode, for the Rerun drift viewer."""
+def refresh_drift(ep: ClosedLoopEpisode, num_groups: int) -> np.ndarray:
+    """(steps, K): the drift each group's refresh compared at each step (eval.refresh=drift), NaN where none."""
+    out = np.full((len(ep.steps), num_groups), np.nan)
+    for i, s in enumerate(ep.steps):
+        for g, v in s["drift"].items():
+            out[i, g] = v
+    return out
+
+
+def write_trace(path: Path, ep: ClosedLoopEpisode, cameras: list[str], num_groups: int,
+                thresholds: list[float]) -> None:
+    """Frames, executed chunks and groups of one episode, why each group ran and the drift its refresh
+    compared against `thresholds` (eval.drift_thresholds; empty unless drift), for the Rerun drift viewer."""
     atomic_write_bytes(path, npz_bytes(
         frames=np.stack(ep.frames), chunks=np.stack(ep.chunks), cameras=np.asarray(cameras),
         ms=np.asarray([s["ms"] for s in ep.steps]),
         groups_ran=np.asarray([pattern_name(s["groups_ran"]) for s in ep.steps]),
+        why=np.asarray(["+".join(s["why"]) for s in ep.steps]), refresh_drift=refresh_drift(ep, num_groups),
+        refresh_thresholds=np.asarray(thresholds, dtype=np.float64).reshape(-1),
         drift=np.asarray(ep.drift, dtype=np.float32).reshape(len(ep.drift), len(ep.drift_layers)),
         layers=np.asarray(ep.drift_layers),
         success=np.asarray(ep.success), episode=np.asarray(ep.index),

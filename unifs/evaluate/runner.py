@@ -142,7 +142,7 @@ def evaluate(spec: Spec, run_dir: Path) -> Path:
     }
     write_latency_csv(out / "latency.csv", episodes)
     write_drift(out / "drift.npz", episodes, len(intervals))
-    write_trace(out / "trace.npz", episodes[0], spec.task.cameras)
+    write_trace(out / "trace.npz", episodes[0], spec.task.cameras, len(origin["group_flops"]), spec.eval.drift_thresholds)
     for ep in episodes[: spec.eval.videos]:
         (out / "videos").mkdir(exist_ok=True)
         write_video(out / "videos" / f"episode_{ep.index:03d}_{'success' if ep.success else 'failure'}.mp4", ep)
