@@ -6,7 +6,7 @@
 Every mode keeps the nesting of the fixed schedules: the groups that run at a step are always a prefix
 0..m (when group k refreshes, every faster group is fresh too), and group 0 runs at every step.
 
-- fixed:  group g runs iff t % intervals[g] == 0 (why: "schedule").
+- fixed:  group g runs iff t % intervals[g] == 0 (why: "schedule"; group 0's reason is always "every").
 - drift:  group k >= 1 refreshes when group k - 1 refreshed at this step and the drift of group k's
           input since group k's last refresh is >= thresholds[k] (why: "drift"), or when
           max_intervals[k] steps have passed since its last refresh (why: "max"; every faster group
