@@ -14,9 +14,14 @@ from unifs.evaluate.latency import latency_summary, pattern_name
 
 
 def write_latency_csv(path: Path, episodes: list[ClosedLoopEpisode]) -> None:
-    lines = ["episode,step,ms,groups_ran"]
+    """One row per prediction step: its latency, the groups that ran and why each did (in the same
+    order: every, start, schedule, drift, max, nested, random; unifs/model/refresh.py), the drift each
+    compared group read ("1=0.0123 2=0.0040") and the comparisons' FLOPs."""
+    lines = ["episode,step,ms,groups_ran,why,drift,check_flops"]
     for ep in episodes:
-        lines += [f"{ep.index},{i},{s['ms']:.4f},{pattern_name(s['groups_ran'])}" for i, s in enumerate(ep.steps)]
+        lines += [f"{ep.index},{i},{s['ms']:.4f},{pattern_name(s['groups_ran'])},{'+'.join(s['why'])},"
+                  f"{' '.join(f'{g}={v:.6g}' for g, v in sorted(s['drift'].items()))},{s['check_flops']}"
+                  for i, s in enumerate(ep.steps)]
     atomic_write_text(path, "\n".join(lines) + "\n")
 
 
@@ -52,12 +57,25 @@ def write_drift(path: Path, episodes: list[ClosedLoopEpisode], num_groups: int) 
     ))
 
 
-def write_trace(path: Path, ep: ClosedLoopEpisode, cameras: list[str]) -> None:
-    """Frames, executed chunks and groups of one episode, for the Rerun drift viewer."""
+def refresh_drift(ep: ClosedLoopEpisode, num_groups: int) -> np.ndarray:
+    """(steps, K): the drift each group's refresh compared at each step (eval.refresh=drift), NaN where none."""
+    out = np.full((len(ep.steps), num_groups), np.nan)
+    for i, s in enumerate(ep.steps):
+        for g, v in s["drift"].items():
+            out[i, g] = v
+    return out
+
+
+def write_trace(path: Path, ep: ClosedLoopEpisode, cameras: list[str], num_groups: int,
+                thresholds: list[float]) -> None:
+    """Frames, executed chunks and groups of one episode, why each group ran and the drift its refresh
+    compared against `thresholds` (eval.drift_thresholds; empty unless drift), for the Rerun drift viewer."""
     atomic_write_bytes(path, npz_bytes(
         frames=np.stack(ep.frames), chunks=np.stack(ep.chunks), cameras=np.asarray(cameras),
         ms=np.asarray([s["ms"] for s in ep.steps]),
         groups_ran=np.asarray([pattern_name(s["groups_ran"]) for s in ep.steps]),
+        why=np.asarray(["+".join(s["why"]) for s in ep.steps]), refresh_drift=refresh_drift(ep, num_groups),
+        refresh_thresholds=np.asarray(thresholds, dtype=np.float64).reshape(-1),
         drift=np.asarray(ep.drift, dtype=np.float32).reshape(len(ep.drift), len(ep.drift_layers)),
         layers=np.asarray(ep.drift_layers),
         success=np.asarray(ep.success), episode=np.asarray(ep.index),
