@@ -14,7 +14,7 @@ def test_bad_input_exits_2_with_one_line_and_no_traceback(tmp_path):
         "unifs.run": ([UNIFS, "trainn.steps=5"], "unknown key 'trainn'; did you mean 'train'?"),
         "unifs.train": ([UNIFS, "train.steps=0"], "train.steps=0: must be >= 1"),
         "unifs.sweep": ([str(tmp_path / "nope.yaml")], "nope.yaml: no such spec file"),
-        "unifs.evaluate.snapshots": ([str(empty_run)], f"{empty_run}: no snapshots/step_*.pt"),
+        "unifs.evaluate.snapshots": ([str(empty_run)], f"{empty_run}: not a run directory (no config.yaml)"),
     }
     # all four at once: each pays its imports, and the two cores share them
     procs = {module: start([PYTHON, "-m", module, *args], cwd=tmp_path) for module, (args, _) in commands.items()}
