@@ -302,7 +302,7 @@ def test_several_files_train_as_one_with_each_files_instruction(tmp_path):
         assert batch["tasks"].tolist() == [ds.task_of(d) for d in batch["demos"]]
         assert batch["instruction"] == [ds.instructions[t] for t in batch["tasks"]]
         d, t = int(batch["demos"][0]), batch["indices"][0]
-        np.testing.assert_allclose(batch["actions"][0, :, 0], both.normalize(eps[d].actions[t]), atol=1e-6)
+        np.testing.assert_allclose(batch["actions"][0, :, 0], both.normalize(eps[d].actions[t], clip=loader.clip_actions), atol=1e-6)
     with pytest.raises(SpecError, match="different image shapes.*a.hdf5.*c.hdf5"):
         c = tmp_path / "c.hdf5"
         with h5py.File(c, "w") as f:
