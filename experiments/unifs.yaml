@@ -12,7 +12,3 @@ components:
 # `python -m analysis.learning_curve RUN_DIR` give success against training time.
 train:
   snapshot_every: 1000
-# Train on the demos' whole action range: the 1st-99th percentile normaliser cuts Lift's larger
-# sideways corrections (y beyond about +-0.22), and the large-offset episodes were the ones that failed.
-data:
-  clip_actions: false

@@ -17,7 +17,7 @@ from unifs.data import build_loader, load_normalizer
 from unifs.envs import make_env
 from unifs.errors import SpecError
 
-FAST = ["task=lift", "task.camera_size=24", "task.horizon=120", "collect.episodes=2"]
+FAST = ["task=lift", "task.camera_size=24", "task.horizon=120", "collect.episodes=2", "data.num_demos=0"]
 
 
 def spec_for(out, *extra):
@@ -53,7 +53,7 @@ def test_collect_writes_layout_and_loads(tmp_path, capsys):
         with pytest.raises(SpecError, match="collected with other settings \\(noise: file 0.05, spec 0.1\\)"):
             check(spec_for(out, "collect.noise=0.1"))
     with pytest.raises(SpecError, match="images are 24x24 but task.camera_size=64"):
-        check_dataset(out, load_spec("unifs", ["task=lift", f"data.path={out}"]))
+        check_dataset(out, load_spec("unifs", ["task=lift", "data.num_demos=0", f"data.path={out}"]))
 
 
 

@@ -310,10 +310,10 @@ def test_the_shipped_specs_keep_their_training_hashes(tmp_path):
     rename every trained run (runs/<name>-<hash>/) without another test failing. Changing them is
     a decision (every existing run retrains), not a refresh of this test. Also from another working
     directory, through the command line."""
-    assert training_hash(load_spec(UNIFS)) == "f43ccd7fd5ec"
-    assert training_hash(load_spec(ROOT / "experiments/baseline.yaml")) == "39d814244db5"
+    assert training_hash(load_spec(UNIFS)) == "7f62345072ec"
+    assert training_hash(load_spec(ROOT / "experiments/baseline.yaml")) == "ff3333663e9a"
     proc = run([PYTHON, "-m", "unifs.config", str(UNIFS), "--hash"], cwd=tmp_path, timeout=120)
-    assert (proc.returncode, proc.stdout.strip()) == (0, "f43ccd7fd5ec"), proc.stderr
+    assert (proc.returncode, proc.stdout.strip()) == (0, "7f62345072ec"), proc.stderr
 
 
 def test_shipped_experiments_compose():

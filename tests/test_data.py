@@ -279,7 +279,7 @@ def test_loader_keeps_the_action_tail_when_asked(tmp_path):
 def files_spec(*extra):
     from unifs.config import load_spec
 
-    return load_spec("unifs", ["task.camera_size=8", "data.samples_per_traj=4", "train.trajectories_per_batch=1",
+    return load_spec("unifs", ["data.num_demos=0", "task.camera_size=8", "data.samples_per_traj=4", "train.trajectories_per_batch=1",
                                "model.chunk_size=4", *extra])
 
 

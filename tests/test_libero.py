@@ -28,7 +28,7 @@ from unifs.train import loop
 ROOT = Path(__file__).resolve().parents[1]
 UNIFS = ROOT / "experiments/unifs.yaml"
 SUITES = {"libero_spatial": 220, "libero_object": 280, "libero_goal": 300, "libero_10": 520}
-MICRO = ["model=micro", "data.samples_per_traj=8", "train.trajectories_per_batch=2", "train.warmup_steps=1",
+MICRO = ["model=micro", "data.num_demos=0", "data.samples_per_traj=8", "train.trajectories_per_batch=2", "train.warmup_steps=1",
          "train.log_every=1", "train.device=cpu"]
 
 

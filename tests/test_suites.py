@@ -25,7 +25,7 @@ from unifs.train import loop
 
 ROOT = Path(__file__).resolve().parents[1]
 COLOURS = ("red", "green", "blue")
-MICRO = ["task=lift_colors", "model=micro", "task.camera_size=16", "task.cameras=[agentview]", "collect.episodes=1",
+MICRO = ["task=lift_colors", "model=micro", "data.num_demos=0", "task.camera_size=16", "task.cameras=[agentview]", "collect.episodes=1",
          "collect.steps_after_success=0", "data.samples_per_traj=8",
          "train.trajectories_per_batch=3", "train.warmup_steps=1", "train.log_every=1", "train.device=cpu"]
 
@@ -75,8 +75,8 @@ def test_the_suite_collects_one_file_per_task_with_its_instruction(folder, capsy
         load_spec(ROOT / "experiments/unifs.yaml", ["data.path=a.hdf5", "data.folder=b"])
     # the hash: the default runs keep theirs (tests/test_config.py pins them); the suite's files (by
     # their settings and folder) enter it
-    assert training_hash(load_spec(ROOT / "experiments/unifs.yaml")) == "f43ccd7fd5ec"
-    assert training_hash(load_spec(ROOT / "experiments/baseline.yaml")) == "39d814244db5"
+    assert training_hash(load_spec(ROOT / "experiments/unifs.yaml")) == "7f62345072ec"
+    assert training_hash(load_spec(ROOT / "experiments/baseline.yaml")) == "ff3333663e9a"
     assert training_hash(spec) != training_hash(spec_for(folder.parent / "other"))
     assert training_hash(spec) != training_hash(spec_for(folder, "data.task_sampling=balanced"))
 

@@ -18,7 +18,7 @@ from unifs.collect import ensure_dataset
 from unifs.config import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
-MICRO = ["model=micro", "task.camera_size=16", "collect.episodes=2", "data.samples_per_traj=8",
+MICRO = ["model=micro", "data.num_demos=0", "task.camera_size=16", "collect.episodes=2", "data.samples_per_traj=8",
          "train.trajectories_per_batch=2", "train.steps=2", "train.device=cpu", "eval.episodes=1", "eval.max_steps=8"]
 
 

@@ -5,6 +5,7 @@ import csv
 import json
 import os
 import re
+import sys
 import time
 from pathlib import Path
 
@@ -22,7 +23,7 @@ from unifs.train import loop
 
 ROOT = Path(__file__).resolve().parents[1]
 UNIFS = str(ROOT / "experiments/unifs.yaml")
-MICRO = ["model=micro", "task.camera_size=16", "collect.episodes=2", "data.samples_per_traj=8",
+MICRO = ["model=micro", "data.num_demos=0", "task.camera_size=16", "collect.episodes=2", "data.samples_per_traj=8",
          "train.trajectories_per_batch=2", "train.warmup_steps=1", "train.log_every=1", "train.device=cpu"]
 
 

@@ -12,3 +12,9 @@ eval:
 collect:
   grasp_steps: 0
   steps_after_success: 10
+  episodes: 200
+# 200 demos collected (seeds 0-199), the first 100 trained on: the action normaliser is the demo
+# file's, fitted on all 200, a wider sideways range than 100 demos give (y from -0.243, not -0.223).
+# docs/benchmarks.md: 91/100 fresh episodes with this recipe, 67-68/100 with 100 demos collected.
+data:
+  num_demos: 100

@@ -199,6 +199,7 @@ class Spec:
         self.train.warmup_steps = min(self.train.warmup_steps, 1)
         self.train.log_every, self.train.checkpoint_every = 1, 2
         self.collect.episodes = min(self.collect.episodes, 2)
+        self.data.num_demos = min(self.data.num_demos, self.collect.episodes)  # 0 (all) stays 0
         self.eval.episodes = min(self.eval.episodes, 2)  # the demos: data/<task>-debug-<px>px(.hdf5) (unifs.collect)
 
     def inference_intervals(self) -> list[int]:
