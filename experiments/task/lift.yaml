@@ -15,6 +15,6 @@ collect:
   episodes: 200
 # 200 demos collected (seeds 0-199), the first 100 trained on: the action normaliser is the demo
 # file's, fitted on all 200, a wider sideways range than 100 demos give (y from -0.243, not -0.223).
-# docs/benchmarks.md: 91/100 fresh episodes with this recipe, 67-68/100 with 100 demos collected.
+# docs/benchmarks.md: 91/100 and 70/100 fresh episodes in two runs (1 and 2 threads); 67-68/100 with 100.
 data:
   num_demos: 100
