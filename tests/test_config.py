@@ -17,6 +17,7 @@ from unifs.errors import SpecError
 
 ROOT = Path(__file__).resolve().parents[1]
 UNIFS = ROOT / "experiments" / "unifs.yaml"
+SHIPPED_HASHES = {"unifs": "7f62345072ec", "baseline": "ff3333663e9a"}  # experiments/<name>.yaml
 
 
 def write(path: Path, data: dict | str) -> Path:
@@ -310,10 +311,10 @@ def test_the_shipped_specs_keep_their_training_hashes(tmp_path):
     rename every trained run (runs/<name>-<hash>/) without another test failing. Changing them is
     a decision (every existing run retrains), not a refresh of this test. Also from another working
     directory, through the command line."""
-    assert training_hash(load_spec(UNIFS)) == "7f62345072ec"
-    assert training_hash(load_spec(ROOT / "experiments/baseline.yaml")) == "ff3333663e9a"
+    assert training_hash(load_spec(UNIFS)) == SHIPPED_HASHES["unifs"]
+    assert training_hash(load_spec(ROOT / "experiments/baseline.yaml")) == SHIPPED_HASHES["baseline"]
     proc = run([PYTHON, "-m", "unifs.config", str(UNIFS), "--hash"], cwd=tmp_path, timeout=120)
-    assert (proc.returncode, proc.stdout.strip()) == (0, "7f62345072ec"), proc.stderr
+    assert (proc.returncode, proc.stdout.strip()) == (0, SHIPPED_HASHES["unifs"]), proc.stderr
 
 
 def test_shipped_experiments_compose():

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 import torch
 
+from test_config import SHIPPED_HASHES
 from unifs.collect import check_dataset, collector, dataset_paths, ensure_datasets
 from unifs.config import load_spec, training_hash
 from unifs.data import ActionNormalizer
@@ -73,10 +74,10 @@ def test_the_suite_collects_one_file_per_task_with_its_instruction(folder, capsy
         dataset_paths(load_spec(ROOT / "experiments/unifs.yaml", ["data.folder=x"]))
     with pytest.raises(SpecError, match="data.path and data.folder are both set"):
         load_spec(ROOT / "experiments/unifs.yaml", ["data.path=a.hdf5", "data.folder=b"])
-    # the hash: the default runs keep theirs (tests/test_config.py pins them); the suite's files (by
+    # the hash: the default runs keep theirs (pinned in tests/test_config.py); the suite's files (by
     # their settings and folder) enter it
-    assert training_hash(load_spec(ROOT / "experiments/unifs.yaml")) == "7f62345072ec"
-    assert training_hash(load_spec(ROOT / "experiments/baseline.yaml")) == "ff3333663e9a"
+    assert training_hash(load_spec(ROOT / "experiments/unifs.yaml")) == SHIPPED_HASHES["unifs"]
+    assert training_hash(load_spec(ROOT / "experiments/baseline.yaml")) == SHIPPED_HASHES["baseline"]
     assert training_hash(spec) != training_hash(spec_for(folder.parent / "other"))
     assert training_hash(spec) != training_hash(spec_for(folder, "data.task_sampling=balanced"))
 
