@@ -17,7 +17,7 @@ from unifs.errors import SpecError
 
 ROOT = Path(__file__).resolve().parents[1]
 UNIFS = ROOT / "experiments" / "unifs.yaml"
-SHIPPED_HASHES = {"unifs": "7f62345072ec", "baseline": "ff3333663e9a"}  # experiments/<name>.yaml
+SHIPPED_HASHES = {"unifs": "184071619c4b", "baseline": "0a1b292098d3"}  # experiments/<name>.yaml
 
 
 def write(path: Path, data: dict | str) -> Path:

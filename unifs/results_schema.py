@@ -10,7 +10,7 @@ RESULTS_COLUMNS = (
     "row", "label", "task", "train_seed", "fsa", "lvi", "mls", "schedule", "intervals", "ratio", "exec_horizon",
     "episodes", "successes", "success_rate", "mean_task_success_rate", "latency_mean_ms", "latency_min_ms",
     "latency_max_ms", "latency_p50_ms", "latency_p95_ms", "theoretical_speedup", "train_minutes", "eval_minutes",
-    "training_hash", "eval_dir", "refresh", "flops_per_step", "drift_share",
+    "training_hash", "eval_dir", "refresh", "flops_per_step", "drift_share", "delay", "delay_mean_steps",
 )
 PER_TASK_PREFIX = "success_rate:"  # + a suite task's name: that task's success rate in the row's evaluation
 TIMING_COLUMNS = ("train_minutes", "eval_minutes")  # added after the first sweeps: files without them still read
@@ -18,7 +18,10 @@ SUITE_COLUMNS = ("mean_task_success_rate",)  # added with suites: files without 
 # added with eval.refresh (eval.json's `refresh`): the mode, the mean FLOPs per step of the groups that ran
 # (with the drift comparisons'), and the share of slow-group refreshes that drift triggered
 REFRESH_COLUMNS = ("refresh", "flops_per_step", "drift_share")
-REQUIRED_COLUMNS = tuple(c for c in RESULTS_COLUMNS if c not in TIMING_COLUMNS + SUITE_COLUMNS + REFRESH_COLUMNS)  # what a reader may insist on
+# added with eval.delay (eval.json's `delay`): the mode and the mean env steps that passed per prediction
+DELAY_COLUMNS = ("delay", "delay_mean_steps")
+LATER_COLUMNS = TIMING_COLUMNS + SUITE_COLUMNS + REFRESH_COLUMNS + DELAY_COLUMNS
+REQUIRED_COLUMNS = tuple(c for c in RESULTS_COLUMNS if c not in LATER_COLUMNS)  # what a reader may insist on
 
 
 def per_task_column(task: str) -> str:

@@ -12,9 +12,6 @@ eval:
 collect:
   grasp_steps: 0
   steps_after_success: 10
-  episodes: 200
-# 200 demos collected (seeds 0-199), the first 100 trained on: the action normaliser is the demo
-# file's, fitted on all 200, a wider sideways range than 100 demos give (y from -0.243, not -0.223).
-# docs/benchmarks.md: 91/100 and 70/100 fresh episodes in two runs (1 and 2 threads); 67-68/100 with 100.
-data:
-  num_demos: 100
+# 100 demos (seeds 0-99). Collecting 200 and training on the first 100 (a wider normaliser) gave
+# 91/100 and 70/100 fresh episodes in two runs, against 67/100 with 100: no gain shown for 2x the
+# collection (docs/benchmarks.md).

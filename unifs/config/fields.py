@@ -16,9 +16,10 @@ NO_NEUTRAL = object()
 def knob(default: Any, doc: str, *, training: bool = True, neutral: Any = NO_NEUTRAL) -> Any:
     """A schema field. `training=False` marks fields that do not change what is trained.
 
-    `neutral` is for training knobs added after runs were already trained: the value that means
+    `neutral` is for knobs added after runs were already trained or evaluated: the value that means
     "what happened before this knob existed". At that value the knob is left out of the training
-    hash, so adding it keeps every existing run's hash (and a sweep reuses those runs).
+    hash (an eval knob: of a sweep's evaluation hash, unifs.sweep.plan.eval_hash), so adding it keeps
+    every existing run's hash and a sweep reuses those runs and evaluations.
     """
     meta = {"doc": doc, "training": training}
     if neutral is not NO_NEUTRAL:

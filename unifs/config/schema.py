@@ -71,6 +71,7 @@ class TrainConfig:
 
 CAPTURES = ("none", "compile", "graphs")  # eval.capture; unifs/model/capture.py runs them
 REFRESH_MODES = ("fixed", "drift", "random")  # eval.refresh; unifs/model/refresh.py runs them
+DELAY_MODES = ("none", "measured", "model")  # eval.delay; unifs/evaluate/delay.py runs them
 
 
 @dataclass
@@ -121,6 +122,17 @@ class EvalConfig:
         "and no maximum interval forced it; group 0's entry must be 1", training=False, neutral=[],
     )
     refresh_seed: int = knob(0, "random: seed of the draws (with each episode's seed)", training=False, neutral=0)
+    # latency-aware evaluation (unifs/evaluate/delay.py); none is what ran before it
+    delay: str = knob(
+        "none", "none: the world waits for each prediction | measured: it steps on at task.control_freq for "
+        "ceil(latency / control period) steps of the step's measured latency, running the previous chunk's "
+        "remaining actions, then a hold | model: the same with the latency eval.group_ms gives",
+        training=False, neutral="none",
+    )
+    group_ms: list[float] = knob(
+        [], "delay=model: milliseconds each group costs when it runs, one per group; a step's latency is the sum "
+        "over the groups that ran (every group without FSA)", training=False, neutral=[],
+    )
 
 
 @dataclass
@@ -158,6 +170,7 @@ class Spec:
         if self.eval.capture not in CAPTURES:  # unifs/model/capture.py checks the same names, and the device
             raise SpecError(f"eval.capture={self.eval.capture!r}: expected one of {', '.join(CAPTURES)}", "eval.capture")
         check_refresh(self.eval, self.model.num_groups(), self.components.fsa)
+        check_delay(self.eval, self.model.num_groups())
         if self.task.render_quality not in ("fast", "full"):
             raise SpecError(f"task.render_quality={self.task.render_quality!r}: expected fast or full", "task.render_quality")
         positive = {"train.steps": self.train.steps, "train.trajectories_per_batch": self.train.trajectories_per_batch,
@@ -228,6 +241,18 @@ def check_intervals(intervals: list[int], key: str, num_groups: int) -> None:
                 "(each interval must divide the next, so every fresh group reads fresh input)",
                 key,
             )
+
+
+def check_delay(ev: EvalConfig, num_groups: int) -> None:
+    """eval.delay with its latency model: a known mode; for model, one non-negative cost per group."""
+    if ev.delay not in DELAY_MODES:
+        raise SpecError(f"eval.delay={ev.delay!r}: expected one of {', '.join(DELAY_MODES)}", "eval.delay")
+    if ev.delay != "model" and ev.group_ms:
+        raise SpecError(f"eval.group_ms={ev.group_ms}: only eval.delay=model reads it; set eval.delay=model",
+                        "eval.group_ms")
+    if ev.delay == "model" and (len(ev.group_ms) != num_groups or any(not ms >= 0 for ms in ev.group_ms)):
+        raise SpecError(f"eval.group_ms={ev.group_ms}: eval.delay=model needs one cost >= 0 (ms) per group "
+                        f"({num_groups})", "eval.group_ms")
 
 
 def check_refresh(ev: EvalConfig, num_groups: int, fsa: bool) -> None:

@@ -1,4 +1,5 @@
-"""One closed-loop episode: predict a chunk, execute it open-loop, render only at prediction steps."""
+"""One closed-loop episode: predict a chunk, execute it open-loop, render only at prediction steps
+(with eval.delay, the world moves on while a prediction is computed: unifs/evaluate/delay.py)."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -7,6 +8,7 @@ import numpy as np
 import torch
 
 from unifs.envs import EpisodeSlot
+from unifs.evaluate.delay import Delay, plan
 from unifs.evaluate.drift import DriftRecorder
 
 
@@ -20,7 +22,7 @@ class ClosedLoopEpisode:
     achieved: int | None = None  # the first suite task the scene showed done (env.achieved()), or None
     success: bool = False
     length: int = 0  # env steps
-    steps: list[dict] = field(default_factory=list)  # per prediction step: ms, groups_ran, why, drift, checked, check_flops
+    steps: list[dict] = field(default_factory=list)  # per prediction step: ms, groups_ran, why, drift, checked, check_flops, delay
     drift: list[list[float]] = field(default_factory=list)  # per transition, per layer
     refresh_drift: list[list[float]] = field(default_factory=list)  # against the layer's previous refresh, NaN between
     drift_layers: list[str] = field(default_factory=list)
@@ -30,15 +32,17 @@ class ClosedLoopEpisode:
     milestones: dict = field(default_factory=dict)  # phases reached (Swap: first cube placed, second pick)
 
 
-def step_row(record: dict) -> dict:
-    """What an episode keeps of an engine history row (InferenceEngine.step)."""
+def step_row(record: dict, delay: int = 0) -> dict:
+    """What an episode keeps of an engine history row (InferenceEngine.step), with the env steps that
+    passed while it was computed."""
     return {"ms": float(record["ms"]), "groups_ran": list(record["groups_ran"]), "why": list(record["why"]),
             "drift": {int(g): float(v) for g, v in record["drift"].items()}, "checked": list(record["checked"]),
-            "check_flops": int(record["check_flops"])}
+            "check_flops": int(record["check_flops"]), "delay": int(delay)}
 
 
 def run_episode(env, engine, normalizer, make_observation, *, cameras: list[str], slot: EpisodeSlot, max_steps: int,
-                exec_horizon: int, keep_frames: bool, until_achieved: bool = False) -> ClosedLoopEpisode:
+                exec_horizon: int, keep_frames: bool, until_achieved: bool = False,
+                delay: Delay = Delay()) -> ClosedLoopEpisode:
     """Run the episode of `slot` (its seed, its initial state; the env has selected its task) until
     success or `max_steps` env steps; with `until_achieved`, until any task of the suite is done."""
     ep = ClosedLoopEpisode(index=slot.index, seed=slot.seed, task=env.task_name, init_state=slot.init_state,
@@ -46,21 +50,25 @@ def run_episode(env, engine, normalizer, make_observation, *, cameras: list[str]
     drift = DriftRecorder()
     obs = env.reset(slot.seed, init_state=slot.init_state)
     engine.reset(slot.seed)  # a random refresh draws from (eval.refresh_seed, the episode's seed)
+    leftover, previous = np.empty(0), None  # the previous chunk's actions not yet run; the last action run
     while ep.length < max_steps and not ep.success:
         with torch.inference_mode():
             chunk = engine.step(make_observation(obs))
         record = engine.history[-1]
-        ep.steps.append(step_row(record))
+        steps_passed = delay.steps(record)
+        ep.steps.append(step_row(record, steps_passed))
         groups = getattr(engine, "hidden_groups", None) if drift.groups is None else None  # once, at step 0
         drift.add(engine.last_hidden, record["groups_ran"], groups)
         actions = normalizer.unnormalize(chunk.float().cpu().numpy())
         if keep_frames:
             ep.frames.append(np.stack([obs[c] for c in cameras]))
             ep.chunks.append(actions)
+        run, leftover = plan(actions, leftover, steps_passed, exec_horizon, previous)
         stop = False
-        for k in range(exec_horizon):
-            last = k == exec_horizon - 1 or ep.length + 1 >= max_steps
-            step_obs, _, _, _ = env.step(actions[k], render=last)
+        for k, action in enumerate(run):
+            last = k == len(run) - 1 or ep.length + 1 >= max_steps
+            step_obs, _, _, _ = env.step(action, render=last)
+            previous = action
             ep.length += 1
             achieved = env.achieved()
             if ep.achieved is None:

@@ -16,11 +16,12 @@ from unifs.evaluate.latency import latency_summary, pattern_name
 def write_latency_csv(path: Path, episodes: list[ClosedLoopEpisode]) -> None:
     """One row per prediction step: its latency, the groups that ran and why each did (in the same
     order: every, start, schedule, drift, max, nested, random; unifs/model/refresh.py), the drift each
-    compared group read ("1=0.0123 2=0.0040") and the comparisons' FLOPs."""
-    lines = ["episode,step,ms,groups_ran,why,drift,check_flops"]
+    compared group read ("1=0.0123 2=0.0040"), the comparisons' FLOPs and the env steps that passed
+    while it was computed (eval.delay; 0 when the world waits)."""
+    lines = ["episode,step,ms,groups_ran,why,drift,check_flops,delay_steps"]
     for ep in episodes:
         lines += [f"{ep.index},{i},{s['ms']:.4f},{pattern_name(s['groups_ran'])},{'+'.join(s['why'])},"
-                  f"{' '.join(f'{g}={v:.6g}' for g, v in sorted(s['drift'].items()))},{s['check_flops']}"
+                  f"{' '.join(f'{g}={v:.6g}' for g, v in sorted(s['drift'].items()))},{s['check_flops']},{s.get('delay', 0)}"
                   for i, s in enumerate(ep.steps)]
     atomic_write_text(path, "\n".join(lines) + "\n")
 

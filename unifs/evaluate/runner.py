@@ -19,6 +19,7 @@ from unifs.config import Spec, training_hash
 from unifs.device import pick_device
 from unifs.envs import EpisodeSlot, protocol_of
 from unifs.evaluate.closed_loop import ClosedLoopEpisode, run_episode
+from unifs.evaluate.delay import delay_of_spec, delay_summary
 from unifs.evaluate.outputs import eval_report, write_drift, write_eval_json, write_latency_csv, write_trace, write_video
 from unifs.evaluate.provenance import provenance
 from unifs.evaluate.refresh_report import refresh_summary
@@ -46,7 +47,15 @@ def eval_label(spec: Spec) -> str:
         schedule = spec.eval.schedule or ("train" if spec.components.fsa else "full")
     weights = f"-{Path(spec.eval.weights).stem}" if spec.eval.weights else ""
     untrained = "-untrained" if spec.eval.untrained else ""
-    return f"{schedule}-h{spec.eval.exec_horizon}{weights}{untrained}"
+    return f"{schedule}-h{spec.eval.exec_horizon}{delay_tag(spec)}{weights}{untrained}"
+
+
+def delay_tag(spec: Spec) -> str:
+    """-dmeasured, -dmodel-12.3-5-5-5-5, or nothing for synchronous evaluation."""
+    ev = spec.eval
+    if ev.delay == "none":
+        return ""
+    return f"-d{ev.delay}" + "".join(f"-{ms:g}" for ms in ev.group_ms)
 
 
 def evaluate_episodes(spec: Spec, run_dir: Path, slots: list[EpisodeSlot], threads: int = 0,
@@ -64,6 +73,7 @@ def evaluate_episodes(spec: Spec, run_dir: Path, slots: list[EpisodeSlot], threa
     engine = InferenceEngine(policy, spec.inference_intervals(), capture=spec.eval.capture,
                              refresh=refresh_of_spec(policy, spec))
     max_steps = protocol_of(spec.task).max_steps(spec.eval.max_steps)
+    delay = delay_of_spec(spec)
     env = make_env(spec.task, slots[0].task)
     tokens: dict[str, torch.Tensor] = {}
     episodes = []
@@ -76,7 +86,7 @@ def evaluate_episodes(spec: Spec, run_dir: Path, slots: list[EpisodeSlot], threa
             episodes.append(run_episode(env, engine, normalizer, make_obs, cameras=spec.task.cameras, slot=slot,
                                         max_steps=max_steps, exec_horizon=spec.eval.exec_horizon,
                                         keep_frames=slot.index == 0 or slot.index < spec.eval.videos,
-                                        until_achieved=until_achieved))
+                                        until_achieved=until_achieved, delay=delay))
         return episodes
     finally:
         env.close()
@@ -139,6 +149,7 @@ def evaluate(spec: Spec, run_dir: Path) -> Path:
         "exec_horizon": spec.eval.exec_horizon, "seed": spec.eval.seed, "max_steps": protocol.max_steps(spec.eval.max_steps),
         "components": {"fsa": spec.components.fsa, "lvi": spec.components.lvi, "mls": spec.components.mls},
         **origin, "refresh": refresh, "protocol": protocol.summary(),
+        "delay": delay_summary(delay_of_spec(spec), [s for ep in episodes for s in ep.steps]),
     }
     write_latency_csv(out / "latency.csv", episodes)
     write_drift(out / "drift.npz", episodes, len(intervals))

@@ -4,10 +4,12 @@ from __future__ import annotations
 import hashlib
 import json
 import sys
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
+from dataclasses import fields as dataclass_fields
 from pathlib import Path
 
 from unifs.config import Spec, load_spec, training_hash
+from unifs.config.fields import at_neutral
 from unifs.run_dirs import find_run_dir, is_trained
 from unifs.sweep.expand import Row, Sweep
 
@@ -29,7 +31,10 @@ class Job:
 
 
 def eval_hash(spec: Spec) -> str:
-    fields = {k: v for k, v in asdict(spec.eval).items() if k not in NOT_EVAL_IDENTITY}
+    """The evaluation's identity: its eval knobs, less those at their neutral value (as in the training
+    hash), so that a knob added later leaves earlier evaluations' directories where they are."""
+    fields = {f.name: getattr(spec.eval, f.name) for f in dataclass_fields(spec.eval)
+              if f.name not in NOT_EVAL_IDENTITY and not at_neutral(f, getattr(spec.eval, f.name))}
     fields["intervals"] = spec.inference_intervals()
     return hashlib.sha256(json.dumps(fields, sort_keys=True).encode()).hexdigest()[:6]
 

@@ -31,7 +31,7 @@ def result_row(p: Planned) -> dict | None:
         **{f"latency_{k}_ms": round(lat[k], 3) for k in ("mean", "min", "max", "p50", "p95")},
         "theoretical_speedup": round(ev["theoretical_speedup"], 3),
         "train_minutes": minutes(ev["weights"].get("train_seconds")), "eval_minutes": minutes(ev.get("eval_seconds")),
-        "training_hash": p.hash, "eval_dir": str(p.eval_dir), **refresh_columns(ev), **suite,
+        "training_hash": p.hash, "eval_dir": str(p.eval_dir), **refresh_columns(ev), **delay_columns(ev), **suite,
     }
 
 
@@ -42,6 +42,14 @@ def refresh_columns(ev: dict) -> dict:
         return {"refresh": "", "flops_per_step": "", "drift_share": ""}
     return {"refresh": refresh["mode"], "flops_per_step": round(refresh["flops_per_step"]),
             "drift_share": round(refresh["drift_share"], 4)}
+
+
+def delay_columns(ev: dict) -> dict:
+    """The DELAY_COLUMNS of an eval.json (blank where it predates eval.delay)."""
+    delay = ev.get("delay")
+    if not delay:
+        return {"delay": "", "delay_mean_steps": ""}
+    return {"delay": delay["mode"], "delay_mean_steps": round(delay["mean_steps"], 3)}
 
 
 def minutes(seconds: float | None) -> float | str:
