@@ -3,8 +3,12 @@
 Paired comparison of a sweep's rows on the same evaluation episodes (the runner gives every row the
 same episode seeds): for each task and training seed, each row against the reference row (default:
 the first row of results.csv) — episodes only the row solved, episodes only the reference solved,
-and the exact two-sided McNemar p-value (a binomial test on those discordant episodes). Reads
-results.csv and each row's eval.json; writes paired.md and paired.csv.
+and the exact two-sided McNemar p-value (a binomial test on those discordant episodes). Then, per
+task and row, one test combined over the training seeds: the exact stratified McNemar test (the
+Cochran-Mantel-Haenszel test for matched pairs, in its exact form: under no difference every
+discordant episode of every seed goes either way with 1/2, so the pooled counts are binomial), with
+Holm's correction over all the combined comparisons of the file. Reads results.csv and each row's
+eval.json; writes paired.md, paired.csv and paired_combined.csv.
 """
 from __future__ import annotations
 
@@ -21,6 +25,7 @@ from unifs.atomic import atomic_write_text
 
 CSV_HEADER = ["task", "train_seed", "row", "reference", "episodes", "row_successes", "reference_successes",
               "only_row", "only_reference", "mcnemar_p"]
+COMBINED_HEADER = ["task", "row", "reference", "seeds", "episodes", "only_row", "only_reference", "p", "holm_p"]
 
 
 @dataclass
@@ -91,13 +96,58 @@ def pairs(results: list[Result], reference: str | None) -> list[Pair]:
     return out
 
 
-def markdown(ps: list[Pair]) -> str:
+@dataclass
+class Combined:
+    task: str
+    row: str
+    reference: str
+    seeds: list[str]
+    episodes: int          # paired episodes over all seeds
+    only_row: int
+    only_reference: int
+    p: float               # exact stratified McNemar (pooled discordant episodes)
+    holm_p: float = 1.0    # Holm-adjusted over the file's combined comparisons
+
+
+def holm(ps: list[float]) -> list[float]:
+    """Holm's step-down adjusted p-values, in the input order (monotone, capped at 1)."""
+    order = sorted(range(len(ps)), key=lambda i: ps[i])
+    adjusted, running = [1.0] * len(ps), 0.0
+    for rank, i in enumerate(order):
+        running = max(running, min(1.0, (len(ps) - rank) * ps[i]))
+        adjusted[i] = running
+    return adjusted
+
+
+def combined(ps: list[Pair]) -> list[Combined]:
+    """One comparison per task and row over its seeds, Holm-corrected over all of them."""
+    cells: dict[tuple[str, str, str], list[Pair]] = {}
+    for p in ps:
+        cells.setdefault((p.task, p.row, p.reference), []).append(p)
+    out = []
+    for (task, row, ref), group in cells.items():
+        only_row, only_ref = sum(p.only_row for p in group), sum(p.only_reference for p in group)
+        out.append(Combined(task, row, ref, [p.seed for p in group], sum(p.episodes for p in group),
+                            only_row, only_ref, mcnemar_p(only_row, only_ref)))
+    for c, adjusted in zip(out, holm([c.p for c in out])):
+        c.holm_p = adjusted
+    return out
+
+
+def markdown(ps: list[Pair], cs: list[Combined]) -> str:
     lines = [f"Paired against {ps[0].reference!r} on the same episodes; p: exact two-sided McNemar test.", "",
              "| task | train seed | row | row success | reference success | only row | only reference | p |",
              "|:--|--:|:--|--:|--:|--:|--:|--:|"]
     for p in ps:
         lines.append(f"| {p.task} | {p.seed} | {p.row} | {p.row_successes}/{p.episodes} | "
                      f"{p.reference_successes}/{p.episodes} | {p.only_row} | {p.only_reference} | {p.p:.3g} |")
+    lines += ["", "Combined over training seeds: exact stratified McNemar test (pooled discordant episodes); "
+              f"Holm-adjusted over these {len(cs)} comparisons.", "",
+              "| task | row | seeds | episodes | only row | only reference | p | Holm p |",
+              "|:--|:--|--:|--:|--:|--:|--:|--:|"]
+    for c in cs:
+        lines.append(f"| {c.task} | {c.row} | {len(c.seeds)} | {c.episodes} | {c.only_row} | {c.only_reference} | "
+                     f"{c.p:.3g} | {c.holm_p:.3g} |")
     return "\n".join(lines) + "\n"
 
 
@@ -112,9 +162,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     sweep = Path(args.input)
     ps = pairs(load_results(sweep), args.reference)
+    cs = combined(ps)
     out = out_dir(args.out, sweep)
-    atomic_write_text(out / "paired.md", markdown(ps))
-    announce([out / "paired.md", write_csv(out / "paired.csv", CSV_HEADER, csv_rows(ps))])
+    atomic_write_text(out / "paired.md", markdown(ps, cs))
+    rows = [[c.task, c.row, c.reference, " ".join(map(str, c.seeds)), c.episodes, c.only_row, c.only_reference, f"{c.p:.6g}",
+             f"{c.holm_p:.6g}"] for c in cs]
+    announce([out / "paired.md", write_csv(out / "paired.csv", CSV_HEADER, csv_rows(ps)),
+              write_csv(out / "paired_combined.csv", COMBINED_HEADER, rows)])
     return 0
 
 

@@ -223,6 +223,32 @@ def test_paired_counts_each_row_against_the_reference(tmp_path: Path) -> None:
     assert "lift,0,baseline,UniFS,6,4,4,1,1,1" in (tmp_path / "vs_unifs" / "paired.csv").read_text()
 
 
+def test_holm_adjusts_step_down_and_keeps_the_input_order() -> None:
+    assert paired.holm([0.01, 0.04, 0.03]) == pytest.approx([0.03, 0.06, 0.06])
+    assert paired.holm([0.5, 0.9]) == [1.0, 1.0] and paired.holm([]) == []
+
+
+def test_paired_combines_the_seeds_in_one_exact_stratified_test(tmp_path: Path) -> None:
+    T, F = True, False
+    outcomes = {  # seed: (baseline, +FSA, UniFS)
+        0: ([T, T, T, F], [F, F, T, F], [T, T, T, F]),
+        1: ([T, T, F, F], [F, T, F, F], [T, T, T, T]),
+    }
+    rows = []
+    for seed, per_row in outcomes.items():
+        for name, successes in zip(("baseline", "+FSA", "UniFS"), per_row):
+            rows.append({**evaluated(tmp_path, name, successes, schedule=f"s{seed}"), "train_seed": seed})
+    sweep = write_results(tmp_path / "seeds", rows)
+    assert paired.main([str(sweep)]) == 0
+    lines = (sweep / "analysis" / "paired_combined.csv").read_text().splitlines()
+    # +FSA: 2 + 1 episodes only the baseline solved, p = 2 / 2**3; UniFS: 0 and 2 the other way, p = 2 / 2**2
+    p_fsa, p_unifs = 2 / 8, 2 / 4
+    assert lines == [",".join(paired.COMBINED_HEADER),
+                     f"lift,+FSA,baseline,0 1,8,0,3,{p_fsa:.6g},{min(1, 2 * p_fsa):.6g}",
+                     f"lift,UniFS,baseline,0 1,8,2,0,{p_unifs:.6g},{max(2 * p_fsa, p_unifs):.6g}"]
+    assert "| lift | +FSA | 2 | 8 | 0 | 3 | 0.25 | 0.5 |" in (sweep / "analysis" / "paired.md").read_text()
+
+
 def test_paired_names_a_row_evaluated_at_several_schedules_by_its_label(tmp_path: Path) -> None:
     rows = [evaluated(tmp_path, "baseline", [True, False]), evaluated(tmp_path, "UniFS", [True, True], schedule="ratio_16x"),
             evaluated(tmp_path, "UniFS", [False, False], schedule="ratio_128x")]
