@@ -67,8 +67,19 @@ def test_eval_only_rows_share_one_training(tmp_path):
     assert not any(arg.startswith("eval.") for arg in trains[0].command)  # training never sees eval-only keys
 
 
+def test_exclude_drops_the_combinations_that_match_an_entry(tmp_path):
+    grid = {"row": {"a": [], "b": [], "c": []}, "task": {"lift": "task=lift", "stack": "task=stack"}}
+    s = load_sweep(sweep_file(tmp_path, grid=grid, exclude=[{"row": "b", "task": "stack"}, {"row": "c"}]))
+    assert [r.label for r in s.rows] == ["a/lift", "a/stack", "b/lift"]
+    for bad, says in (([{"rows": "b"}], "names the axis 'rows'; axes: row, task"),
+                      ([{"row": "d"}], "names row='d'; its values: a, b, c"), ({"row": "b"}, "expected a list")):
+        with pytest.raises(SpecError, match=says):
+            load_sweep(sweep_file(tmp_path, grid=grid, exclude=bad))
+
+
 def test_shipped_sweeps_expand_and_validate(tmp_path):
-    counts = {"smoke": (2, 4), "ablation": (16, 16), "seeds": (36, 36), "freq_ratio": (1, 9), "adaptive": (1, 353)}
+    counts = {"smoke": (2, 4), "ablation": (16, 16), "seeds": (21, 21), "freq_ratio": (1, 9), "adaptive": (1, 353),
+              "delay": (2, 10)}
     for name, (n_train, n_eval) in counts.items():
         s = load_sweep(ROOT / "sweeps" / f"{name}.yaml")
         trains, evals = jobs_of(s, plan_rows(s, tmp_path / "runs"))

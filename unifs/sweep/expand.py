@@ -6,6 +6,7 @@
       row: {baseline: [components.fsa=false, ...], UniFS: []}
       task: {lift: task=lift, stack: task=stack}
     zip: {}                               # paired: the i-th value of every axis together
+    exclude: [{task: stack, row: +FSA}]   # drop the combinations that match every pair of an entry
     launcher: {kind: local, jobs: 1, slurm: {partition: gpu, time_min: 240, gpus_per_node: 1}}
 
 A value is an override string or a list of them. `eval.*` overrides only change evaluation, so rows
@@ -21,7 +22,7 @@ from typing import Any
 from unifs.config.compose import display, load_yaml
 from unifs.errors import SpecError
 
-KEYS = {"name", "base", "overrides", "grid", "zip", "launcher", "description"}
+KEYS = {"name", "base", "overrides", "grid", "zip", "exclude", "launcher", "description"}
 
 
 @dataclass(frozen=True)
@@ -84,6 +85,27 @@ def combine(grid, zipped, where: str) -> list[list[tuple[str, str, list[str]]]]:
     return [list(g) + list(z) for g in grid_rows for z in zip_rows]
 
 
+def read_exclude(data: Any, axes: list[tuple[str, list[tuple[str, list[str]]]]], where: str) -> list[dict[str, str]]:
+    """`exclude`: a list of {axis: value label} mappings, each naming axes and labels that exist."""
+    if data is None:
+        return []
+    if not isinstance(data, list) or not all(isinstance(e, dict) and e for e in data):
+        raise SpecError(f"{where}: expected a list of non-empty mappings {{axis: value label}}")
+    labels = {axis: {lbl for lbl, _ in vals} for axis, vals in axes}
+    for entry in data:
+        for axis, lbl in entry.items():
+            if axis not in labels:
+                raise SpecError(f"{where}: {entry} names the axis {axis!r}; axes: {', '.join(labels)}")
+            if str(lbl) not in labels[axis]:
+                raise SpecError(f"{where}: {entry} names {axis}={lbl!r}; its values: {', '.join(sorted(labels[axis]))}")
+    return [{axis: str(lbl) for axis, lbl in entry.items()} for entry in data]
+
+
+def excluded(combo: list[tuple[str, str, list[str]]], exclude: list[dict[str, str]]) -> bool:
+    chosen = {axis: lbl for axis, lbl, _ in combo}
+    return any(all(chosen.get(axis) == lbl for axis, lbl in entry.items()) for entry in exclude)
+
+
 def load_sweep(path: str | Path) -> Sweep:
     path = Path(path)
     data = load_yaml(path)
@@ -97,8 +119,12 @@ def load_sweep(path: str | Path) -> Sweep:
     if not base.is_file():
         raise SpecError(f"{where}: base {base} does not exist")
     overrides = as_overrides(data.get("overrides") or [], f"{where}: overrides")
+    grid, zipped = read_axes(data.get("grid"), f"{where}: grid"), read_axes(data.get("zip"), f"{where}: zip")
+    exclude = read_exclude(data.get("exclude"), grid + zipped, f"{where}: exclude")
     rows = []
-    for combo in combine(read_axes(data.get("grid"), f"{where}: grid"), read_axes(data.get("zip"), f"{where}: zip"), where):
+    for combo in combine(grid, zipped, where):
+        if excluded(combo, exclude):
+            continue
         label = "/".join(lbl for _, lbl, _ in combo) or "base"
         row_ov = tuple(overrides) + tuple(o for _, _, ov in combo for o in ov)
         train_label = "/".join(lbl for _, lbl, ov in combo if not all(map(is_eval_override, ov))) or base.stem
