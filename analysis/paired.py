@@ -156,6 +156,11 @@ def csv_rows(ps: list[Pair]) -> list[list[object]]:
              p.only_row, p.only_reference, f"{p.p:.6g}"] for p in ps]
 
 
+def combined_rows(cs: list[Combined]) -> list[list[object]]:
+    return [[c.task, c.row, c.reference, " ".join(map(str, c.seeds)), c.episodes, c.only_row, c.only_reference,
+             f"{c.p:.6g}", f"{c.holm_p:.6g}"] for c in cs]
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = sweep_dir_parser("python -m analysis.paired", __doc__)
     parser.add_argument("--reference", help="the row every other row is compared with (default: the first)")
@@ -165,10 +170,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     cs = combined(ps)
     out = out_dir(args.out, sweep)
     atomic_write_text(out / "paired.md", markdown(ps, cs))
-    rows = [[c.task, c.row, c.reference, " ".join(map(str, c.seeds)), c.episodes, c.only_row, c.only_reference, f"{c.p:.6g}",
-             f"{c.holm_p:.6g}"] for c in cs]
     announce([out / "paired.md", write_csv(out / "paired.csv", CSV_HEADER, csv_rows(ps)),
-              write_csv(out / "paired_combined.csv", COMBINED_HEADER, rows)])
+              write_csv(out / "paired_combined.csv", COMBINED_HEADER, combined_rows(cs))])
     return 0
 
 

@@ -16,7 +16,6 @@ from dataclasses import dataclass
 import numpy as np
 
 
-
 @dataclass(frozen=True)
 class Delay:
     mode: str = "none"  # eval.delay: none | measured | model
@@ -63,8 +62,7 @@ def plan(chunk: np.ndarray, leftover: np.ndarray, delay: int, exec_horizon: int,
         action = leftover[i] if i < len(leftover) else hold_action(waiting[-1] if waiting else previous, chunk.shape[1])
         waiting.append(action)
     start = min(delay, len(chunk) - 1)  # a prediction slower than its chunk still runs its last action
-    fresh = chunk[start:start + exec_horizon]
-    actions = np.concatenate([np.asarray(waiting).reshape(-1, chunk.shape[1]), fresh]) if waiting else fresh
+    actions = np.concatenate([np.reshape(waiting, (-1, chunk.shape[1])), chunk[start:start + exec_horizon]])
     return actions, chunk[start + exec_horizon:]
 
 
