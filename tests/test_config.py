@@ -218,6 +218,15 @@ def test_schedule_not_nested_or_wrong_length_is_refused_with_reason():
         load_spec(UNIFS, ["schedule.intervals=[0,2,4,8,16]"])
 
 
+def test_interval1_steps_set_the_first_training_intervals_to_one_and_are_bounded():
+    spec = load_spec(UNIFS, ["train.interval1_steps=500"])
+    assert spec.training_intervals(499) == [1] * 5 and spec.training_intervals(500) == [1, 2, 4, 8, 16]
+    assert spec.training_intervals() == [1, 2, 4, 8, 16]  # what the policy is built with and inference uses
+    assert load_spec(UNIFS).training_intervals(0) == [1, 2, 4, 8, 16]
+    with pytest.raises(SpecError, match=r"train.interval1_steps=9000: must be in \[0, train.steps=8000\]"):
+        load_spec(UNIFS, ["train.interval1_steps=9000"])
+
+
 def test_bad_files_and_choices(exp):
     with pytest.raises(SpecError, match=r"nope\.yaml: no such spec file"):
         load_spec(exp / "nope.yaml")

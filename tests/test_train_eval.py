@@ -17,6 +17,7 @@ from proc_helpers import PYTHON, child_env, finish, run, start, wait_for
 from unifs.collect import ensure_dataset
 from unifs.config import load_spec
 from unifs.errors import SpecError
+from unifs.evaluate import snapshots
 from unifs.evaluate.runner import evaluate
 from unifs.run_dirs import CHECKPOINT, claim_run_dir, training_lock
 from unifs.train import loop
@@ -89,6 +90,23 @@ def test_interrupted_training_resumes_to_the_same_weights(demos, tmp_path, monke
     assert set(log_rows(cut)[0]) >= {"step", "loss", "level_0", "level_4", "lr", "step_s", "samples_per_s"}
 
 
+def test_interval1_steps_train_every_group_at_every_position_first(demos, tmp_path):
+    """train.interval1_steps=N: the first N steps are the steps of a training at all intervals 1
+    (the same losses, bit for bit), the later ones FFR steps; N = all steps is that training."""
+    steps = ["train.steps=4", "train.checkpoint_every=100", "train.ema_decay=0"]
+    ones = train_run(spec_for(demos, tmp_path / "ones", *steps, "schedule=ratio_1x"))
+    ffr = train_run(spec_for(demos, tmp_path / "ffr", *steps))
+    mixed = train_run(spec_for(demos, tmp_path / "mixed", *steps, "train.interval1_steps=2"))
+    whole = train_run(spec_for(demos, tmp_path / "whole", *steps, "train.interval1_steps=4"))
+    losses = {name: [row["loss"] for row in log_rows(run)] for name, run in
+              {"ones": ones, "ffr": ffr, "mixed": mixed}.items()}
+    assert losses["mixed"][:2] == losses["ones"][:2] and losses["ffr"][0] != losses["ones"][0]
+    assert losses["mixed"][2:] != losses["ones"][2:]
+    for key, value in weights(ones).items():
+        assert torch.equal(value, weights(whole)[key]), key
+    assert any(not torch.equal(v, weights(ffr)[k]) for k, v in weights(mixed).items())
+
+
 def test_snapshots_hold_the_ema_weights_and_evaluate_by_name(demos, tmp_path):
     t0 = time.perf_counter()
     run_dir = train_run(spec_for(demos, tmp_path / "snap", "train.steps=4", "train.snapshot_every=2", "train.ema_decay=0.5"))
@@ -110,6 +128,9 @@ def test_snapshots_hold_the_ema_weights_and_evaluate_by_name(demos, tmp_path):
     assert report["weights"]["train_seconds"] == first["train_seconds"]  # the snapshot's, for learning curves
     with pytest.raises(SpecError, match="eval.weights='snapshots/nope.pt' names no file"):
         evaluate(load_spec(run_dir, ["eval.weights=snapshots/nope.pt"]), run_dir)
+    # a labelled setting: one folder per snapshot, named as analysis.learning_curve groups them
+    assert snapshots.main([str(run_dir), "eval.episodes=1", "eval.max_steps=8", "eval.label=fresh-s7"]) == 0
+    assert sorted(p.name for p in (run_dir / "eval").glob("fresh-s7*")) == ["fresh-s7-step_000002", "fresh-s7-step_000004"]
 
 
 def logged_steps(run_dir: Path) -> int:

@@ -41,6 +41,11 @@ class TrainConfig:
     lr_schedule: str = knob("cosine", "cosine (warm-up then cosine to lr_min) | constant")
     lr_min: float = knob(1.0e-5, "final learning rate of the cosine schedule")
     warmup_steps: int = knob(100, "linear warm-up steps")
+    interval1_steps: int = knob(
+        0, "the first N optimizer steps train every group at every position (all intervals 1, no FFR: each "
+        "group sees all B x K' samples), then FFR with the training intervals; 0 = FFR from the first step",
+        neutral=0,
+    )
     weight_decay: float = knob(0.01, "AdamW weight decay")
     grad_clip: float = knob(1.0, "max global gradient norm; 0 = off")
     ffr: str = knob(
@@ -173,6 +178,9 @@ class Spec:
         check_delay(self.eval, self.model.num_groups())
         if self.task.render_quality not in ("fast", "full"):
             raise SpecError(f"task.render_quality={self.task.render_quality!r}: expected fast or full", "task.render_quality")
+        if not 0 <= self.train.interval1_steps <= self.train.steps:
+            raise SpecError(f"train.interval1_steps={self.train.interval1_steps}: must be in [0, train.steps="
+                            f"{self.train.steps}]", "train.interval1_steps")
         positive = {"train.steps": self.train.steps, "train.trajectories_per_batch": self.train.trajectories_per_batch,
                     "data.samples_per_traj": self.data.samples_per_traj, "data.window": self.data.window,
                     "eval.exec_horizon": self.eval.exec_horizon, "model.chunk_size": self.model.chunk_size}
@@ -210,6 +218,7 @@ class Spec:
             return
         self.train.steps = min(self.train.steps, 4)
         self.train.warmup_steps = min(self.train.warmup_steps, 1)
+        self.train.interval1_steps = min(self.train.interval1_steps, self.train.steps // 2)
         self.train.log_every, self.train.checkpoint_every = 1, 2
         self.collect.episodes = min(self.collect.episodes, 2)
         self.data.num_demos = min(self.data.num_demos, self.collect.episodes)  # 0 (all) stays 0
@@ -221,9 +230,10 @@ class Spec:
             return [1] * self.model.num_groups()
         return list(self.eval.intervals or self.schedule.intervals)
 
-    def training_intervals(self) -> list[int]:
-        """Intervals FFR uses in training: all 1 without FSA."""
-        if not self.components.fsa:
+    def training_intervals(self, step: int | None = None) -> list[int]:
+        """Intervals FFR uses in training (at optimizer step `step`, 0-based: all 1 during
+        train.interval1_steps): all 1 without FSA."""
+        if not self.components.fsa or (step is not None and step < self.train.interval1_steps):
             return [1] * self.model.num_groups()
         return list(self.schedule.intervals)
 

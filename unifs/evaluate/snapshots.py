@@ -35,7 +35,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     events = tensorboard_writer(run_dir) if base.train.tensorboard else None
     try:
         for path in snapshots:
-            spec = load_eval_spec(run_dir, [*args.overrides, f"eval.weights={SNAPSHOTS}/{path.name}"])
+            overrides = [*args.overrides, f"eval.weights={SNAPSHOTS}/{path.name}"]
+            if base.eval.label:  # a given label names the setting; each snapshot's evaluation gets its own folder
+                overrides.append(f"eval.label={base.eval.label}-{path.stem}")
+            spec = load_eval_spec(run_dir, overrides)
             done = run_dir / "eval" / eval_label(spec) / "eval.json"
             if done.is_file():
                 print(f"done already: {done}")

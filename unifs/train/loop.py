@@ -34,8 +34,8 @@ class LossOf(nn.Module):
         super().__init__()
         self.policy, self.sparse_ffr = policy, sparse_ffr
 
-    def forward(self, obs, targets):
-        return self.policy.loss(obs, targets, sparse=self.sparse_ffr)
+    def forward(self, obs, targets, intervals: list[int]):
+        return self.policy.loss(obs, targets, intervals, sparse=self.sparse_ffr)
 
 
 def build_optimizer(policy: nn.Module, spec: Spec) -> tuple[torch.optim.Optimizer, torch.optim.lr_scheduler.LambdaLR]:
@@ -96,7 +96,7 @@ def train_unlocked(spec: Spec, run_dir: Path, world: World) -> int:
                 if any_across(world, stop.asked):  # every process stops at the same step
                     raise KeyboardInterrupt("stop asked")
                 t0 = time.perf_counter()
-                loss, levels = train_step(module, opt, sched, data, spec, world)
+                loss, levels = train_step(module, opt, sched, data, spec.training_intervals(step), spec, world)
                 step += 1
                 if ema:
                     ema.update(policy, step)
@@ -127,10 +127,11 @@ def train_unlocked(spec: Spec, run_dir: Path, world: World) -> int:
     return step
 
 
-def train_step(module, opt, sched, data: "TrainingData", spec: Spec, world: World) -> tuple[float, dict[str, float]]:
+def train_step(module, opt, sched, data: "TrainingData", intervals: list[int], spec: Spec,
+               world: World) -> tuple[float, dict[str, float]]:
     obs, targets = data.next_batch()
     with torch.autocast("cuda", dtype=torch.bfloat16, enabled=world.device.type == "cuda"):  # fp32 on CPU: faster there
-        loss, levels = module(obs, targets)
+        loss, levels = module(obs, targets, intervals)
     # the mean over processes is non-finite wherever one process's loss is: all of them stop together
     # (a process that stopped alone would leave the others waiting in the gradient all-reduce)
     loss_value = mean_across(world, loss.detach()).item()
