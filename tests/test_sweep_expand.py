@@ -35,6 +35,19 @@ def test_zip_pairs_axes_and_combines_with_grid(tmp_path):
     assert [r.label for r in s.rows] == ["lift/s0/lo", "lift/s1/hi", "stack/s0/lo", "stack/s1/hi"]
 
 
+def test_command_line_overrides_apply_to_every_row_last(tmp_path, capsys):
+    from unifs.sweep.__main__ import main
+
+    path = sweep_file(tmp_path, overrides=["eval.episodes=3"], grid={"row": {"a": ["eval.seed=5"], "b": []}})
+    s = load_sweep(path, ["eval.seed=110000", "train.seed=2"])
+    assert [r.overrides[-2:] for r in s.rows] == [("eval.seed=110000", "train.seed=2")] * 2
+    assert [p.spec.eval.seed for p in plan_rows(s, tmp_path / "runs")] == [110000, 110000]
+    assert main([str(path), "eval.episodes=7", "--dry-run", "--runs-dir", str(tmp_path / "runs")]) == 0
+    assert "eval  a: 7 episodes" in capsys.readouterr().out
+    with pytest.raises(SpecError, match="did you mean 'train'"):
+        plan_rows(load_sweep(path, ["trainn.seed=2"]), tmp_path / "runs")
+
+
 def test_zip_axes_of_unequal_length_are_refused(tmp_path):
     with pytest.raises(SpecError, match="same number of values"):
         load_sweep(sweep_file(tmp_path, zip={"a": {"x": "train.seed=0"}, "b": {"y": "train.seed=1", "z": "train.seed=2"}}))

@@ -1,4 +1,4 @@
-"""python -m unifs.sweep sweeps/NAME.yaml [--jobs N] [--dry-run] [--launcher local|slurm] [--runs-dir runs] [--out DIR]
+"""python -m unifs.sweep sweeps/NAME.yaml [key=value ...] [--jobs N] [--dry-run] [--launcher local|slurm] [--runs-dir runs] [--out DIR]
 
 Prints the plan (every job, what it trains or evaluates, the demos it collects first, the expected
 wall time from the job times of runs already measured), trains what is missing, evaluates every row,
@@ -98,14 +98,17 @@ def planned_parallel(sweep, args: argparse.Namespace) -> int:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m unifs.sweep", description=__doc__.split("\n\n")[1])
     parser.add_argument("sweep", help="sweep file, e.g. sweeps/freq_ratio.yaml")
+    parser.add_argument("overrides", nargs="*", metavar="key=value",
+                        help="overrides applied to every row after its own (e.g. eval.seed=110000 eval.episodes=100); "
+                             "give --out DIR to keep these results apart from the sweep's usual ones")
     parser.add_argument("--jobs", type=int, default=None, help="parallel local jobs (default: launcher.jobs or 1)")
     parser.add_argument("--dry-run", action="store_true", help="print the plan and exit")
     parser.add_argument("--launcher", choices=["local", "slurm"], default=None)
     parser.add_argument("--runs-dir", default="runs", help="the trained runs, one directory per training hash (default: runs)")
     parser.add_argument("--out", metavar="DIR", help="output directory of this sweep's results (default: sweeps_out/NAME/)")
-    args = parser.parse_args(argv)
+    args = parser.parse_intermixed_args(argv)
     started = time.time()
-    sweep = load_sweep(args.sweep)
+    sweep = load_sweep(args.sweep, args.overrides)
     runs_root = Path(args.runs_dir)
     planned = plan_rows(sweep, runs_root)
     trains, evals = jobs_of(sweep, planned)

@@ -10,7 +10,8 @@
     launcher: {kind: local, jobs: 1, slurm: {partition: gpu, time_min: 240, gpus_per_node: 1}}
 
 A value is an override string or a list of them. `eval.*` overrides only change evaluation, so rows
-that differ only in them share one trained run (the training hash decides).
+that differ only in them share one trained run (the training hash decides). Overrides given on the
+command line (`python -m unifs.sweep sweeps/NAME.yaml eval.seed=110000`) apply to every row, last.
 """
 from __future__ import annotations
 
@@ -106,7 +107,8 @@ def excluded(combo: list[tuple[str, str, list[str]]], exclude: list[dict[str, st
     return any(all(chosen.get(axis) == lbl for axis, lbl in entry.items()) for entry in exclude)
 
 
-def load_sweep(path: str | Path) -> Sweep:
+def load_sweep(path: str | Path, extra: list[str] | tuple[str, ...] = ()) -> Sweep:
+    """The sweep file's rows; `extra` (command-line overrides) go after each row's own, so they win."""
     path = Path(path)
     data = load_yaml(path)
     where = display(path)
@@ -119,6 +121,7 @@ def load_sweep(path: str | Path) -> Sweep:
     if not base.is_file():
         raise SpecError(f"{where}: base {base} does not exist")
     overrides = as_overrides(data.get("overrides") or [], f"{where}: overrides")
+    extra = as_overrides(list(extra), "command-line overrides")
     grid, zipped = read_axes(data.get("grid"), f"{where}: grid"), read_axes(data.get("zip"), f"{where}: zip")
     exclude = read_exclude(data.get("exclude"), grid + zipped, f"{where}: exclude")
     rows = []
@@ -126,10 +129,10 @@ def load_sweep(path: str | Path) -> Sweep:
         if excluded(combo, exclude):
             continue
         label = "/".join(lbl for _, lbl, _ in combo) or "base"
-        row_ov = tuple(overrides) + tuple(o for _, _, ov in combo for o in ov)
+        row_ov = tuple(overrides) + tuple(o for _, _, ov in combo for o in ov) + tuple(extra)
         train_label = "/".join(lbl for _, lbl, ov in combo if not all(map(is_eval_override, ov))) or base.stem
         rows.append(Row(label=label, axes={a: lbl for a, lbl, _ in combo}, overrides=row_ov, train_label=train_label))
     if len({r.label for r in rows}) != len(rows):
         raise SpecError(f"{where}: row labels are not unique; give axis values distinct labels")
-    return Sweep(name=data.get("name") or path.stem, path=path, base=base, overrides=overrides, rows=rows,
+    return Sweep(name=data.get("name") or path.stem, path=path, base=base, overrides=overrides + extra, rows=rows,
                  launcher=data.get("launcher") or {})
