@@ -1,4 +1,4 @@
-"""python -m analysis.learning_curve RUN_DIR [RUN_DIR ...] [--label L ...] [--out DIR]
+"""python -m analysis.learning_curve RUN_DIR [RUN_DIR ...] [--label L ...] [--x minutes|steps] [--out DIR]
 
 Success rate against training time: one point per evaluated weight file of a run (the snapshots
 evaluated by `python -m unifs.evaluate.snapshots RUN_DIR`, and the final checkpoint), at the training
@@ -73,17 +73,26 @@ def only_settings(pts: list[Point], labels: Sequence[str]) -> list[Point]:
     return kept
 
 
-def figure(pts: list[Point]) -> plt.Figure:
+X_AXES = {"minutes": ("training time (minutes)", lambda p: p.minutes), "steps": ("training step", lambda p: p.step)}
+
+
+def episodes_text(pts: list[Point]) -> str:
+    counts = sorted({p.episodes for p in pts})
+    return f"{counts[0]} episodes per point" if len(counts) == 1 else f"{counts[0]} – {counts[-1]} episodes per point"
+
+
+def figure(pts: list[Point], x: str = "minutes") -> plt.Figure:
     fig, ax = plt.subplots(figsize=(6.0, 3.6))
+    xlabel, x_of = X_AXES[x]
     lines = sorted({(p.run, p.setting) for p in pts})
     for run, setting in lines:
         mine = [p for p in pts if (p.run, p.setting) == (run, setting)]
-        ax.errorbar([p.minutes for p in mine], [100 * p.rate for p in mine], yerr=[100 * p.se for p in mine],
+        ax.errorbar([x_of(p) for p in mine], [100 * p.rate for p in mine], yerr=[100 * p.se for p in mine],
                     marker="o", ms=4, lw=1.4, capsize=3, label=f"{run} ({setting})")
-    ax.set_xlabel("training time (minutes)")
+    ax.set_xlabel(xlabel)
     ax.set_ylabel("success rate (%)")
     ax.set_ylim(-3, 103)
-    ax.set_title(f"Learning curve, {pts[0].episodes} episodes per point")
+    ax.set_title(f"Learning curve, {episodes_text(pts)}")
     ax.legend(fontsize=8)
     fig.tight_layout()
     return fig
@@ -100,12 +109,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--label", action="append", default=[], metavar="LABEL",
                         help="the evaluations RUN_DIR/eval/LABEL/ and LABEL-step_N/ of its snapshots; repeat for several "
                              "(default: every label)")
+    parser.add_argument("--x", choices=sorted(X_AXES), default="minutes",
+                        help="x axis: the training minutes stored with the weights (default), or the training step, "
+                             "for runs whose minutes were measured beside other jobs")
     parser.add_argument("--out", metavar="DIR", help=OUT_HELP.format("the first RUN_DIR"))
     args = parser.parse_args(argv)
     run_dirs = [Path(r) for r in args.runs]
     pts = only_settings(points(run_dirs), args.label)
     out = out_dir(args.out, run_dirs[0])
-    announce(write_figure_and_table(figure(pts), out, "learning_curve", "learning_curve.csv", CSV_HEADER, csv_rows(pts)))
+    announce(write_figure_and_table(figure(pts, args.x), out, "learning_curve", "learning_curve.csv", CSV_HEADER, csv_rows(pts)))
     return 0
 
 

@@ -47,6 +47,16 @@ def test_command_writes_the_plot_and_csv(tmp_path):
                      "train_minutes": "1.00", "episodes": "2", "successes": "1", "success_rate": "0.5", "success_se": "0.3536"}]
 
 
+def test_x_axis_is_minutes_or_steps_and_the_title_counts_the_episodes():
+    pts = [learning_curve.Point("r", "train-h4", f"snapshots/step_{s:06d}.pt", s, s / 100, n, 1)
+           for s, n in ((1000, 50), (2000, 100))]
+    ax = learning_curve.figure(pts).axes[0]
+    assert list(ax.lines[0].get_xdata()) == [10.0, 20.0] and ax.get_xlabel() == "training time (minutes)"
+    ax = learning_curve.figure(pts, "steps").axes[0]
+    assert list(ax.lines[0].get_xdata()) == [1000, 2000] and ax.get_xlabel() == "training step"
+    assert ax.get_title() == "Learning curve, 50 – 100 episodes per point"
+
+
 def test_runs_without_timed_evaluations_are_refused(tmp_path):
     run_dir = tmp_path / "run-c"
     write_eval(run_dir, "old", "checkpoint.pt", 10, None, [True])
