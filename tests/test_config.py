@@ -17,7 +17,8 @@ from unifs.errors import SpecError
 
 ROOT = Path(__file__).resolve().parents[1]
 UNIFS = ROOT / "experiments" / "unifs.yaml"
-SHIPPED_HASHES = {"unifs": "184071619c4b", "baseline": "0a1b292098d3"}  # experiments/<name>.yaml
+SHIPPED_HASHES = {"unifs": "184071619c4b", "baseline": "0a1b292098d3",  # experiments/<name>.yaml
+                  "unifs_lift_colors": "8d41117fd61c", "baseline_lift_colors": "d518b3cc4f76"}
 
 
 def write(path: Path, data: dict | str) -> Path:
@@ -320,8 +321,8 @@ def test_the_shipped_specs_keep_their_training_hashes(tmp_path):
     rename every trained run (runs/<name>-<hash>/) without another test failing. Changing them is
     a decision (every existing run retrains), not a refresh of this test. Also from another working
     directory, through the command line."""
-    assert training_hash(load_spec(UNIFS)) == SHIPPED_HASHES["unifs"]
-    assert training_hash(load_spec(ROOT / "experiments/baseline.yaml")) == SHIPPED_HASHES["baseline"]
+    for name, shipped in SHIPPED_HASHES.items():
+        assert training_hash(load_spec(ROOT / "experiments" / f"{name}.yaml")) == shipped, name
     proc = run([PYTHON, "-m", "unifs.config", str(UNIFS), "--hash"], cwd=tmp_path, timeout=120)
     assert (proc.returncode, proc.stdout.strip()) == (0, SHIPPED_HASHES["unifs"]), proc.stderr
 
@@ -332,6 +333,14 @@ def test_shipped_experiments_compose():
     assert (baseline.components.fsa, baseline.components.lvi, baseline.components.mls) == (False, False, False)
     assert load_spec(UNIFS, ["model=paper"]).model.llm.num_layers == 24
     assert load_spec("unifs").run.name == "unifs"  # bare name found in experiments/
+
+
+def test_the_suite_recipes_differ_from_each_other_only_in_the_components():
+    """experiments/{unifs,baseline}_lift_colors.yaml: one recipe (the suite, its budget) for both rows."""
+    unifs, baseline = (load_spec(ROOT / f"experiments/{n}_lift_colors.yaml") for n in ("unifs", "baseline"))
+    assert (unifs.task.name, unifs.train.steps) == ("lift_colors", 14000)
+    assert training_diff(unifs, baseline) == ["components.fsa: True -> False", "components.lvi: True -> False",
+                                              "components.mls: True -> False"]
 
 
 def test_debug_mode_shrinks_training_and_data_and_is_stable_on_reload(tmp_path):
