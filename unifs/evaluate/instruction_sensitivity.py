@@ -1,0 +1,122 @@
+"""python -m unifs.evaluate.instruction_sensitivity RUN_DIR [overrides...] [--demos N] [--frames 0,4,8,12]
+
+Does the policy's action depend on the instruction at all? A check without the simulator, in seconds:
+on frames of the run's own training demos (the first N demos of every file, at the given frame
+indices), the policy's first predicted action (its position part, normalised, every group computed
+fresh) under each of the suite's instructions and under the empty one. It reports the mean absolute
+difference
+
+    instruction_spread   between two of the suite's instructions (mean over every pair)
+    empty_spread         between a suite instruction and the empty one
+    demo_spread          between the demos of two tasks at the same frame index of the same demo number:
+                         what the instruction should change (meaningful where demo k of every file
+                         starts from one scene, as in a collected lift_colors)
+
+A policy that follows the instruction has an instruction_spread near the demo_spread; one that
+ignores it has an instruction_spread near 0 while its empty_spread shows that the text path is
+connected. Writes RUN_DIR/eval/<label>-sensitivity/sensitivity.json (with eval.weights, that
+snapshot's step in the label), and prints the three numbers.
+"""
+from __future__ import annotations
+
+import itertools
+import json
+import time
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+import torch
+
+from unifs.atomic import atomic_write_json
+from unifs.cli import run_main, spec_parser
+from unifs.collect import dataset_paths
+from unifs.config import Spec, load_spec, training_hash
+from unifs.data.files import open_files
+from unifs.errors import SpecError
+from unifs.evaluate.runner import eval_label
+from unifs.evaluate.weights import load_trained, weights_info
+from unifs.model.inputs import Observation
+
+
+def first_actions(policy, images: np.ndarray, proprio: np.ndarray, texts: list[str]) -> np.ndarray:
+    """(len(texts), 3): the first action's position part of the last expert group, one frame, every text."""
+    n = len(texts)
+    obs = Observation(torch.from_numpy(images)[None, None].expand(n, 1, *images.shape),
+                      torch.from_numpy(proprio)[None, None].expand(n, 1, -1), policy.tokenize(texts)[:, None])
+    with torch.no_grad():
+        chunks = policy.forward_train(obs, [1] * len(policy.intervals))
+    return chunks[-1][:, 0, 0, :3].numpy()
+
+
+def mean_pair_gap(rows: np.ndarray) -> float:
+    """Mean |difference| over every pair of rows (and over the columns)."""
+    return float(np.mean([np.abs(rows[i] - rows[j]).mean() for i, j in itertools.combinations(range(len(rows)), 2)]))
+
+
+def sensitivity(spec: Spec, run_dir: Path, demos: int, frames: list[int]) -> dict:
+    policy, normalizer = load_trained(spec, run_dir, torch.device("cpu"))
+    files = open_files(dataset_paths(spec), spec.task.cameras, 0, 0)
+    try:
+        texts = files.instructions
+        if len(texts) < 2:
+            raise SpecError(f"{run_dir}: trained on one instruction ({texts[0]!r}); the check compares a suite's "
+                            "instructions (task=lift_colors, a LIBERO suite, or data.paths with several files)", "task.name")
+        ids = policy.tokenize(texts)
+        if len({tuple(row.tolist()) for row in ids}) < len(set(texts)):
+            raise SpecError(f"{run_dir}: the suite's instructions {texts} are the same after tokenising to "
+                            f"model.llm.max_text_tokens={spec.model.llm.max_text_tokens} tokens: the policy cannot tell "
+                            "them apart; give it more tokens", "model.llm.max_text_tokens")
+        per_file, actions = files.demos_per_file(), files.actions
+        first = np.cumsum([0, *per_file[:-1]])
+        instruction, empty, demo = [], [], []
+        for k in range(min(demos, *per_file)):
+            for t in frames:
+                trajectories = [int(first[f]) + k for f in range(len(per_file))]
+                if any(t >= files.lengths[i] for i in trajectories):
+                    continue
+                for i in trajectories:
+                    step = np.array([t])
+                    acts = first_actions(policy, files.images(i, step)[0], files.proprio(i, step)[0], [*texts, ""])
+                    instruction.append(mean_pair_gap(acts[:-1]))
+                    empty.append(float(np.abs(acts[:-1] - acts[-1]).mean()))
+                targets = normalizer.normalize(np.stack([actions[i][t] for i in trajectories]))[:, :3]
+                demo.append(mean_pair_gap(targets))
+    finally:
+        files.close()
+    if not instruction:
+        raise SpecError(f"--frames {frames}: no demo is that long", "--frames")
+    return {"instruction_spread": float(np.mean(instruction)), "empty_spread": float(np.mean(empty)),
+            "demo_spread": float(np.mean(demo)), "frames_per_file": len(demo),
+            "instructions": texts, "demos": demos, "frames": frames}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = spec_parser("python -m unifs.evaluate.instruction_sensitivity",
+                         "How much the policy's action changes with the instruction, on its own demo frames.",
+                         target="RUN_DIR")
+    parser.add_argument("--demos", type=int, default=10, help="demos of each file (the first N; default 10)")
+    parser.add_argument("--frames", default="0,4,8,12", help="frame indices of each demo (default 0,4,8,12: "
+                        "where the tasks' demos part ways)")
+    args = parser.parse_intermixed_args(argv)
+    run_dir = Path(args.run_dir)
+    if not (run_dir / "config.yaml").is_file():
+        raise SpecError(f"{run_dir}: not a run directory (no config.yaml); give runs/<training hash>/")
+    spec = load_spec(run_dir, args.overrides)
+    torch.set_num_threads(1)  # a few hundred single-frame forwards: threads only contend with other jobs
+    started = time.time()
+    report = sensitivity(spec, run_dir, args.demos, [int(f) for f in args.frames.split(",")])
+    report.update(run_dir=str(run_dir), training_hash=training_hash(spec), weights=weights_info(spec, run_dir),
+                  seconds=round(time.time() - started, 1))
+    label = eval_label(spec)
+    if spec.eval.label and spec.eval.weights:  # a set label names no weights: one folder per snapshot
+        label += f"-{Path(spec.eval.weights).stem}"
+    out = run_dir / "eval" / f"{label}-sensitivity" / "sensitivity.json"
+    atomic_write_json(out, report)
+    print(f"instruction spread {report['instruction_spread']:.4f}, empty-instruction spread "
+          f"{report['empty_spread']:.4f}, demos' spread {report['demo_spread']:.4f} (step {report['weights']['step']}; {out})")
+    return 0
+
+
+if __name__ == "__main__":
+    run_main(main)
