@@ -1,9 +1,12 @@
-# Drift-triggered refresh on the language suite (sweeps/adaptive.yaml's settings, a subset that fits an
-# hour of the 2 CPU cores): one training (experiments/unifs_lift_colors.yaml), then eval.* only, all rows
-# on the same episodes (episode i: task i % 3, seed eval.seed + i; paired comparisons).
+# Drift-triggered refresh on the language suite (a subset of sweeps/adaptive.yaml's settings, 14 rows of
+# 90 episodes): one training (experiments/unifs_lift_colors.yaml), then eval.* only, all rows
+# on the same episodes (episode i: task i % 3, seed eval.seed + i; paired comparisons). The rows run in
+# this order, the training schedule's neighbours and the drift rows first, so a sweep stopped early has them.
 #   fixed/...   nine nested schedules spanning 1x to 128x (each interval dividing the next);
 #   drift/...   one threshold for every slow group, with the maxima of ratio_128x;
 #   random/...  the controls, with the same maxima (a drift row's matched control: analysis.frontier).
+# Not run yet: the suite's policy does not follow its instruction (docs/benchmarks.md, "lift_colors: one
+# policy for three instructions"), so its success is not yet a measure a frontier can compare.
 # Then: python -m analysis.frontier sweeps_out/adaptive_lift_colors (the sweep runs it too).
 name: adaptive_lift_colors
 base: experiments/unifs_lift_colors.yaml
@@ -11,16 +14,16 @@ overrides: [eval.episodes=90]
 grid:
   setting:
     fixed/n1-1-1-1-1: eval.intervals=[1,1,1,1,1]
-    fixed/n1-1-2-2-4: eval.intervals=[1,1,2,2,4]
     fixed/n1-2-4-8-16: eval.intervals=[1,2,4,8,16]
-    fixed/n1-2-4-8-32: eval.intervals=[1,2,4,8,32]
-    fixed/n1-2-8-32-128: eval.intervals=[1,2,8,32,128]
-    fixed/n1-4-16-32-64: eval.intervals=[1,4,16,32,64]
     fixed/n1-8-32-64-128: eval.intervals=[1,8,32,64,128]
-    fixed/n1-16-32-64-128: eval.intervals=[1,16,32,64,128]
-    fixed/n1-128-128-128-128: eval.intervals=[1,128,128,128,128]
-    drift/t0.01-max128x: [eval.refresh=drift, 'eval.drift_thresholds=[0,0.01,0.01,0.01,0.01]', 'eval.max_intervals=[1,8,32,64,128]']
     drift/t0.03-max128x: [eval.refresh=drift, 'eval.drift_thresholds=[0,0.03,0.03,0.03,0.03]', 'eval.max_intervals=[1,8,32,64,128]']
+    drift/t0.01-max128x: [eval.refresh=drift, 'eval.drift_thresholds=[0,0.01,0.01,0.01,0.01]', 'eval.max_intervals=[1,8,32,64,128]']
     drift/t0.1-max128x: [eval.refresh=drift, 'eval.drift_thresholds=[0,0.1,0.1,0.1,0.1]', 'eval.max_intervals=[1,8,32,64,128]']
     random/p0.25-max128x: [eval.refresh=random, 'eval.refresh_probs=[1,0.25,0.25,0.25,0.25]', 'eval.max_intervals=[1,8,32,64,128]']
     random/p0.5-max128x: [eval.refresh=random, 'eval.refresh_probs=[1,0.5,0.5,0.5,0.5]', 'eval.max_intervals=[1,8,32,64,128]']
+    fixed/n1-2-4-8-32: eval.intervals=[1,2,4,8,32]
+    fixed/n1-4-16-32-64: eval.intervals=[1,4,16,32,64]
+    fixed/n1-2-8-32-128: eval.intervals=[1,2,8,32,128]
+    fixed/n1-16-32-64-128: eval.intervals=[1,16,32,64,128]
+    fixed/n1-1-2-2-4: eval.intervals=[1,1,2,2,4]
+    fixed/n1-128-128-128-128: eval.intervals=[1,128,128,128,128]
