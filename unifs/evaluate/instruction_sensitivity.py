@@ -20,7 +20,6 @@ snapshot's step in the label), and prints the three numbers.
 from __future__ import annotations
 
 import itertools
-import json
 import time
 from pathlib import Path
 from typing import Sequence
@@ -31,19 +30,20 @@ import torch
 from unifs.atomic import atomic_write_json
 from unifs.cli import run_main, spec_parser
 from unifs.collect import dataset_paths
-from unifs.config import Spec, load_spec, training_hash
+from unifs.config import Spec, training_hash
 from unifs.data.files import open_files
 from unifs.errors import SpecError
+from unifs.evaluate.__main__ import load_eval_spec
 from unifs.evaluate.runner import eval_label
 from unifs.evaluate.weights import load_trained, weights_info
 from unifs.model.inputs import Observation
 
 
-def first_actions(policy, images: np.ndarray, proprio: np.ndarray, texts: list[str]) -> np.ndarray:
-    """(len(texts), 3): the first action's position part of the last expert group, one frame, every text."""
-    n = len(texts)
+def first_actions(policy, images: np.ndarray, proprio: np.ndarray, text_ids: torch.Tensor) -> np.ndarray:
+    """(len(text_ids), 3): the first action's position part of the last expert group, one frame, every text."""
+    n = len(text_ids)
     obs = Observation(torch.from_numpy(images)[None, None].expand(n, 1, *images.shape),
-                      torch.from_numpy(proprio)[None, None].expand(n, 1, -1), policy.tokenize(texts)[:, None])
+                      torch.from_numpy(proprio)[None, None].expand(n, 1, -1), text_ids[:, None])
     with torch.no_grad():
         chunks = policy.forward_train(obs, [1] * len(policy.intervals))
     return chunks[-1][:, 0, 0, :3].numpy()
@@ -62,8 +62,8 @@ def sensitivity(spec: Spec, run_dir: Path, demos: int, frames: list[int]) -> dic
         if len(texts) < 2:
             raise SpecError(f"{run_dir}: trained on one instruction ({texts[0]!r}); the check compares a suite's "
                             "instructions (task=lift_colors, a LIBERO suite, or data.paths with several files)", "task.name")
-        ids = policy.tokenize(texts)
-        if len({tuple(row.tolist()) for row in ids}) < len(set(texts)):
+        ids = policy.tokenize([*texts, ""])  # the suite's instructions, then the empty one
+        if len({tuple(row.tolist()) for row in ids[:-1]}) < len(set(texts)):
             raise SpecError(f"{run_dir}: the suite's instructions {texts} are the same after tokenising to "
                             f"model.llm.max_text_tokens={spec.model.llm.max_text_tokens} tokens: the policy cannot tell "
                             "them apart; give it more tokens", "model.llm.max_text_tokens")
@@ -71,13 +71,13 @@ def sensitivity(spec: Spec, run_dir: Path, demos: int, frames: list[int]) -> dic
         first = np.cumsum([0, *per_file[:-1]])
         instruction, empty, demo = [], [], []
         for k in range(min(demos, *per_file)):
+            trajectories = [int(first[f]) + k for f in range(len(per_file))]  # demo k of every file
             for t in frames:
-                trajectories = [int(first[f]) + k for f in range(len(per_file))]
                 if any(t >= files.lengths[i] for i in trajectories):
                     continue
                 for i in trajectories:
                     step = np.array([t])
-                    acts = first_actions(policy, files.images(i, step)[0], files.proprio(i, step)[0], [*texts, ""])
+                    acts = first_actions(policy, files.images(i, step)[0], files.proprio(i, step)[0], ids)
                     instruction.append(mean_pair_gap(acts[:-1]))
                     empty.append(float(np.abs(acts[:-1] - acts[-1]).mean()))
                 targets = normalizer.normalize(np.stack([actions[i][t] for i in trajectories]))[:, :3]
@@ -100,9 +100,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                         "where the tasks' demos part ways)")
     args = parser.parse_intermixed_args(argv)
     run_dir = Path(args.run_dir)
-    if not (run_dir / "config.yaml").is_file():
-        raise SpecError(f"{run_dir}: not a run directory (no config.yaml); give runs/<training hash>/")
-    spec = load_spec(run_dir, args.overrides)
+    spec = load_eval_spec(run_dir, args.overrides)
     torch.set_num_threads(1)  # a few hundred single-frame forwards: threads only contend with other jobs
     started = time.time()
     report = sensitivity(spec, run_dir, args.demos, [int(f) for f in args.frames.split(",")])
