@@ -18,7 +18,8 @@ from unifs.errors import SpecError
 ROOT = Path(__file__).resolve().parents[1]
 UNIFS = ROOT / "experiments" / "unifs.yaml"
 SHIPPED_HASHES = {"unifs": "184071619c4b", "baseline": "0a1b292098d3",  # experiments/<name>.yaml
-                  "unifs_lift_colors": "8d41117fd61c", "baseline_lift_colors": "d518b3cc4f76"}
+                  "unifs_lift_colors": "8d41117fd61c", "baseline_lift_colors": "d518b3cc4f76",
+                  "unifs_lift_colors_film": "fb4b778ba279"}
 
 
 def write(path: Path, data: dict | str) -> Path:
@@ -217,6 +218,13 @@ def test_schedule_not_nested_or_wrong_length_is_refused_with_reason():
         load_spec(UNIFS, ["eval.intervals=[1,2,3,6,12]"])
     with pytest.raises(SpecError, match=r"must be >= 1"):
         load_spec(UNIFS, ["schedule.intervals=[0,2,4,8,16]"])
+
+
+def test_early_step_weighting_is_bounded():
+    with pytest.raises(SpecError, match=r"data.early_steps=-1.*need early_steps >= 0 and early_weight > 0"):
+        load_spec(UNIFS, ["data.early_steps=-1"])
+    with pytest.raises(SpecError, match=r"data.early_weight=0.0"):
+        load_spec(UNIFS, ["data.early_steps=4", "data.early_weight=0.0"])
 
 
 def test_interval1_steps_set_the_first_training_intervals_to_one_and_are_bounded():

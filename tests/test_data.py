@@ -224,6 +224,26 @@ def test_sampler_seeded_and_resumable():
     assert c.batches == 5
 
 
+def test_sampler_draws_the_early_steps_more_often_and_is_unchanged_at_weight_one():
+    def counts(**early):
+        sampler = TemporalBatchSampler([40] * 4, window=128, samples_per_traj=8, trajectories_per_batch=2, seed=3, **early)
+        c = np.zeros(40)
+        for _ in range(500):
+            steps = sampler.sample()[1]
+            assert (np.diff(steps, axis=1) > 0).all()  # still sorted and without repeats
+            np.add.at(c, steps.ravel(), 1)
+        return c / 1000  # share of trajectories that drew each step
+
+    plain, early = counts(), counts(early_steps=3, early_weight=6.0)
+    assert plain[:3].mean() < 0.3 and early[:3].min() > 0.6 and early[3:].mean() < plain[3:].mean()
+    neutral = TemporalBatchSampler([40, 25], window=16, samples_per_traj=8, trajectories_per_batch=2, seed=1,
+                                   early_steps=3, early_weight=1.0)
+    same = TemporalBatchSampler([40, 25], window=16, samples_per_traj=8, trajectories_per_batch=2, seed=1)
+    for _ in range(20):  # weight 1 leaves the random stream, so every existing run, as it was
+        for a, b in zip(neutral.sample(), same.sample()):
+            np.testing.assert_array_equal(a, b)
+
+
 def test_loader_batch_and_chunks(tmp_path):
     path = tmp_path / "demos.hdf5"
     eps = write_unifs(path, [20, 6, 11])

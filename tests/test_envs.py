@@ -203,6 +203,31 @@ def test_swap_milestones_follow_the_episode():
     assert lift.milestones() == {}
 
 
+def test_a_detour_heads_for_the_decoy_cube_first_then_does_its_own_task():
+    """collect.detour_steps: the first steps bring the gripper over the decoy (a cube the seed draws),
+    and the episode still succeeds on its own task's cube. Lift has no decoy and refuses."""
+    from unifs.envs.expert_rollout import decoy_of
+
+    env = env_for("lift_colors")
+    env.select(0)
+    decoys = set()
+    for seed in range(12):
+        env.reset(seed, render=False)
+        decoys.add(decoy_of(env, seed))
+    assert decoys == {0, 1, 2}  # uniform over the scene's cubes, its own included
+    seed = next(s for s in range(12) if decoy_of(env, s) != 0)  # a detour to another cube
+    decoy = decoy_of(env, seed)
+    straight = expert_episode(env, seed, noise=0.0, record=False, grasp_steps=0)
+    ep = expert_episode(env, seed, noise=0.0, record=True, grasp_steps=0, detour_steps=8)
+    assert ep.success and env.achieved() == 0 and ep.steps > straight.steps
+    reached = ep.obs["ee_pos"][8][:2]  # after the 8 detour steps
+    env.reset(seed, render=False)
+    gaps = [np.linalg.norm(reached - env.raw.cube_pos(i)[:2]) for i in range(3)]
+    assert int(np.argmin(gaps)) == decoy and gaps[decoy] < 0.06, gaps  # the others are >= 11 cm away
+    with pytest.raises(SpecError, match="collect.detour_steps=4: task lift has no cubes to detour to"):
+        expert_episode(env_for("lift"), 0, record=False, detour_steps=4)
+
+
 def test_lift_colors_tasks_share_one_scene_and_only_the_instruction_differs():
     """The scene of a seed is the same whatever the selected task; each task's expert lifts its own
     cube, which `achieved` reports (the others stay on the table); over seeds every colour visits

@@ -256,6 +256,57 @@ def test_pooled_llm_input_keeps_train_infer_exactness():
         spec.validate()
 
 
+def film_policy(seed: int = 0):
+    """The micro policy with instruction FiLM, its maps drawn at random (trained ones are not zero)."""
+    spec = micro_spec()
+    spec.model.instruction_film = True
+    spec.validate()
+    torch.manual_seed(seed)
+    policy = build_policy(spec).eval()
+    with torch.no_grad():
+        for m in policy.film.maps.values():
+            m.weight.normal_(std=0.3)
+    return policy
+
+
+def test_instruction_film_keeps_train_infer_exactness():
+    policy = film_policy()
+    obs = temporal_batch(policy, k=20)
+    with torch.no_grad():
+        chunks = policy.forward_train(obs)[-1][0]
+    torch.testing.assert_close(step_through(InferenceEngine(policy, policy.intervals), obs), chunks, rtol=0, atol=1e-5)
+    obs, target = temporal_batch(policy, b=2, k=12), torch.randn(2, 12, 8, 7)
+    grads = []
+    for sparse in (False, True):
+        policy.zero_grad()
+        policy.loss(obs, target, sparse=sparse)[0].backward()
+        grads.append({n: p.grad.clone() for n, p in policy.named_parameters() if p.grad is not None})
+    assert any(n.startswith("film.maps.") for n in grads[0]) and grads[0].keys() == grads[1].keys()
+    for name in grads[0]:
+        torch.testing.assert_close(grads[1][name], grads[0][name], rtol=1e-4, atol=1e-6, msg=name)
+
+
+def test_instruction_film_makes_the_towers_depend_on_the_instruction():
+    """Without FiLM a tower never sees the instruction (the LLM puts image tokens first, causally);
+    with it, two instructions give two towers' outputs. Its maps start at zero: the identity."""
+    def tower_out(policy, text):
+        engine = InferenceEngine(policy, policy.intervals)
+        engine.step(temporal_batch(policy, k=1, texts=[text])[0, 0])
+        return engine.last_hidden["dinov2.3"]
+
+    plain, filmed = micro_policy(), film_policy()
+    torch.testing.assert_close(tower_out(plain, "lift red"), tower_out(plain, "lift blue"), rtol=0, atol=0)
+    assert (tower_out(filmed, "lift red") - tower_out(filmed, "lift blue")).abs().max() > 1e-2
+    spec = micro_spec()
+    spec.model.instruction_film = True
+    torch.manual_seed(0)
+    untrained = build_policy(spec).eval()
+    obs = temporal_batch(untrained, k=1)[0, 0]
+    chunk = InferenceEngine(untrained, untrained.intervals).step(obs)
+    untrained.film = None
+    torch.testing.assert_close(InferenceEngine(untrained, untrained.intervals).step(obs), chunk, rtol=0, atol=0)
+
+
 def test_one_tower_and_any_image_size():
     policy = micro_policy(one_tower=True)
     assert list(policy.towers) == ["dinov2"]

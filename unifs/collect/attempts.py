@@ -25,7 +25,7 @@ def max_attempts(spec: Spec) -> int:
 def run_attempt(env: TaskEnv, spec: Spec, partial: Partial, i: int) -> bool:
     """Run attempt i and store its result in the partial folder; True on success."""
     ep = expert_episode(env, spec.collect.seed + i, spec.collect.noise, steps_after_success=spec.collect.steps_after_success,
-                        grasp_steps=spec.collect.grasp_steps)
+                        grasp_steps=spec.collect.grasp_steps, detour_steps=spec.collect.detour_steps)
     if ep.success:
         with atomic_path(partial.demo_file(i)) as tmp, h5py.File(tmp, "w") as f:
             write_episode(f.create_group("demo"), ep, spec.task.cameras)

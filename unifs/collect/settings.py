@@ -32,6 +32,8 @@ def fingerprint(spec, suite_task: str = "") -> dict:
         out["steps_after_success"] = spec.collect.steps_after_success
     if not knob_at_neutral(spec.collect, "grasp_steps"):  # the same, at the knob's declared neutral value
         out["grasp_steps"] = spec.collect.grasp_steps
+    if spec.collect.detour_steps:
+        out["detour_steps"] = spec.collect.detour_steps
     return out
 
 

@@ -75,6 +75,11 @@ class ModelConfig:
         1, "average-pool each camera's patch grid by this factor before the LLM (the expert still reads "
         "the full grid from the vision latents); 1 = every patch, as in the paper",
     )
+    instruction_film: bool = knob(
+        False, "FiLM each vision tower's patch embedding with the instruction (its mean LLM token embedding), "
+        "so the towers' features, which the LLM's causal order keeps text-blind, can depend on the task",
+        neutral=False,
+    )
     num_action_queries: int = knob(8, "learned ActionQuery tokens appended to the LLM input")
     chunk_size: int = knob(8, "actions predicted per chunk (T)")
     action_dim: int = knob(7, "action dimension (D)")

@@ -202,9 +202,14 @@ class Spec:
         if self.data.path and self.collect.out and self.data.path != self.collect.out:
             raise SpecError(f"data.path={self.data.path!r} and collect.out={self.collect.out!r} name different files; "
                             "demos are collected into and trained from one file: set only one", "collect.out")
+        if self.collect.detour_steps < 0:
+            raise SpecError(f"collect.detour_steps={self.collect.detour_steps}: must be >= 0", "collect.detour_steps")
         if self.collect.grasp_steps < 0:
             raise SpecError(f"collect.grasp_steps={self.collect.grasp_steps}: must be >= 0 (0 = until the fingers stop)",
                             "collect.grasp_steps")
+        if self.data.early_steps < 0 or not self.data.early_weight > 0:
+            raise SpecError(f"data.early_steps={self.data.early_steps}, data.early_weight={self.data.early_weight}: "
+                            "need early_steps >= 0 and early_weight > 0", "data.early_steps")
         if not 0 <= self.data.shift_pixels < self.task.camera_size // 2:
             raise SpecError(f"data.shift_pixels={self.data.shift_pixels}: must be in [0, task.camera_size / 2)", "data.shift_pixels")
         if not 0.0 <= self.train.ema_decay < 1.0:

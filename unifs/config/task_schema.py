@@ -42,6 +42,11 @@ class DataConfig:
     num_demos: int = knob(0, "demos to use (the first N, of each file); 0 = all in the file")
     window: int = knob(128, "W_max: temporal window in env steps")
     samples_per_traj: int = knob(16, "K': sorted samples drawn per trajectory window")
+    early_steps: int = knob(
+        0, "the first this many steps of every trajectory are drawn data.early_weight times as often as the "
+        "others (where a suite's tasks part ways from one scene); 0 = every step of the window alike", neutral=0,
+    )
+    early_weight: float = knob(1.0, "relative sampling weight of the data.early_steps first steps", neutral=1.0)
     shift_pixels: int = knob(
         0, "random-shift augmentation in training: pad by this many pixels and crop back at a random "
         "offset, one per trajectory and camera of a batch; 0 = off",
@@ -70,6 +75,11 @@ class CollectConfig:
     grasp_steps: int = knob(
         10, "steps the expert holds still closing the gripper before it lifts; 0 = until the fingers stop "
         "(they move under 0.5 mm in a step), so no demo frame holds a finished grasp still", neutral=10,
+    )
+    detour_steps: int = knob(
+        0, "lift_colors: the expert first heads for a cube drawn per episode (its own a third of the time) for this "
+        "many steps, then does its task, so the arm's motion does not tell the task; 0 = straight to its task",
+        neutral=0,
     )
     workers: int = knob(1, "parallel worker processes, one env each", training=False)
     max_attempts: int = knob(0, "give up after this many attempts; 0 = 2 x episodes + 10", training=False)

@@ -57,6 +57,7 @@ def build_loader(spec, paths: Paths, seed: int | None = None) -> TemporalBatchLo
         ds = open_files(paths, spec.task.cameras, spec.data.num_demos, spec.data.cache_images_mb)
     sampler = TemporalBatchSampler(ds.lengths, spec.data.window, spec.data.samples_per_traj,
                                    spec.train.trajectories_per_batch, spec.train.seed if seed is None else seed,
-                                   weights=trajectory_weights(ds, spec.data.task_sampling))
+                                   weights=trajectory_weights(ds, spec.data.task_sampling),
+                                   early_steps=spec.data.early_steps, early_weight=spec.data.early_weight)
     return TemporalBatchLoader(ds, sampler, load_normalizer(paths), spec.model.chunk_size, spec.data.shift_pixels,
                                spec.data.clip_actions)

@@ -3,7 +3,10 @@
 For each trajectory of the batch (length T): W = min(T, W_max); a window start uniform in
 [0, T - W]; K' sorted steps drawn without replacement from the window; when the window is
 shorter than K', all its steps are taken and the last one is repeated to K'. Trajectories are drawn
-uniformly, or with `weights` (one per trajectory: a suite's files balanced, unifs.data.build).
+uniformly, or with `weights` (one per trajectory: a suite's files balanced, unifs.data.build). With
+`early_steps`, a trajectory's first steps are drawn `early_weight` times as likely as the rest of the
+window (still without replacement): the frames before a suite's tasks part ways are the only ones
+where the instruction alone says what to do.
 """
 from __future__ import annotations
 
@@ -18,11 +21,16 @@ def sample_window(rng: np.random.Generator, length: int, window: int) -> tuple[i
     return int(rng.integers(0, length - w + 1)), w
 
 
-def temporal_indices(rng: np.random.Generator, length: int, window: int, samples: int) -> np.ndarray:
+def temporal_indices(rng: np.random.Generator, length: int, window: int, samples: int,
+                     early_steps: int = 0, early_weight: float = 1.0) -> np.ndarray:
     """(samples,) sorted step indices of one trajectory."""
     start, w = sample_window(rng, length, window)
     n = min(samples, w)
-    picked = np.sort(rng.choice(w, size=n, replace=False)) + start
+    p = None
+    if early_steps and early_weight != 1.0 and start < early_steps:
+        p = np.where(start + np.arange(w) < early_steps, early_weight, 1.0)
+        p /= p.sum()
+    picked = np.sort(rng.choice(w, size=n, replace=False, p=p)) + start
     if n < samples:
         picked = np.concatenate([picked, np.full(samples - n, picked[-1])])
     return picked
@@ -38,6 +46,8 @@ class TemporalBatchSampler:
     trajectories_per_batch: int
     seed: int = 0
     weights: list[float] | None = None  # relative probability of each trajectory; None = uniform
+    early_steps: int = 0  # a trajectory's first steps drawn early_weight times as often (0 = off)
+    early_weight: float = 1.0
 
     def __post_init__(self) -> None:
         if not self.lengths or min(self.lengths) < 1:
@@ -57,7 +67,8 @@ class TemporalBatchSampler:
         """(B,) trajectory ids (distinct when there are enough) and (B, K') sorted step indices."""
         n, b = len(self.lengths), self.trajectories_per_batch
         trajs = self.rng.choice(n, size=b, replace=b > n, p=self.p)
-        steps = np.stack([temporal_indices(self.rng, self.lengths[t], self.window, self.samples_per_traj) for t in trajs])
+        steps = np.stack([temporal_indices(self.rng, self.lengths[t], self.window, self.samples_per_traj,
+                                           self.early_steps, self.early_weight) for t in trajs])
         self.batches += 1
         return trajs, steps
 

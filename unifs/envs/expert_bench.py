@@ -25,16 +25,17 @@ from unifs.config import load_spec
 from unifs.errors import SpecError
 
 from .experts import FIXED_GRASP, make_expert
-from .expert_rollout import noisy
+from .expert_rollout import decoy_of, noisy
 from .factory import make_env
 from .tasks import suite_tasks, task_info
 
 
-def run(env, seed: int, noise: float, render_every: int, grasp_steps: int = FIXED_GRASP) -> tuple[bool, int, int]:
-    """One expert episode; (success, steps, renders)."""
+def run(env, seed: int, noise: float, render_every: int, grasp_steps: int = FIXED_GRASP,
+        detour_steps: int = 0) -> tuple[bool, int, int]:
+    """One expert episode, as collection runs it (expert_rollout.expert_episode); (success, steps, renders)."""
     rng = np.random.default_rng([seed, 1])
     env.reset(seed, render=render_every > 0)
-    expert = make_expert(env, grasp_steps)
+    expert = make_expert(env, grasp_steps, detour_steps, decoy_of(env, seed) if detour_steps else 0)
     renders, done, info = int(render_every > 0), False, {"success": False}
     while not done:
         render = render_every > 0 and (env.t + 1) % render_every == 0
@@ -62,7 +63,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         env.select(k)
         wins, task_lengths = 0, []
         for i in range(args.episodes):
-            ok, t, r = run(env, spec.collect.seed + i, spec.collect.noise, args.render_every, spec.collect.grasp_steps)
+            ok, t, r = run(env, spec.collect.seed + i, spec.collect.noise, args.render_every, spec.collect.grasp_steps,
+                           spec.collect.detour_steps)
             wins += ok
             steps += t
             renders += r
@@ -76,7 +78,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     total = args.episodes * len(tasks)
     report = {
         "task": spec.task.name, "episodes": total, "seeds": [spec.collect.seed, spec.collect.seed + args.episodes - 1],
-        "noise": spec.collect.noise, "grasp_steps": spec.collect.grasp_steps, "successes": successes,
+        "noise": spec.collect.noise, "grasp_steps": spec.collect.grasp_steps,
+        "detour_steps": spec.collect.detour_steps, "successes": successes,
         "success_rate": successes / total, "mean_steps": float(np.mean(lengths)), "render_every": args.render_every,
         "renders": renders, "camera_size": spec.task.camera_size, "cameras": spec.task.cameras,
         "render_quality": spec.task.render_quality, "wall_s": round(wall, 2), "steps_per_s": round(steps / wall, 1),

@@ -31,16 +31,19 @@ def noisy(action: np.ndarray, rng: np.random.Generator, noise: float) -> np.ndar
 
 
 def expert_episode(env: TaskEnv, seed: int, noise: float = 0.0, record: bool = True,
-                   steps_after_success: int = 0, grasp_steps: int = FIXED_GRASP) -> ExpertEpisode:
+                   steps_after_success: int = 0, grasp_steps: int = FIXED_GRASP,
+                   detour_steps: int = 0) -> ExpertEpisode:
     """Run the task's expert from `reset(seed)` until success (and `steps_after_success` more steps
     of it, recorded too) or the horizon.
 
     With `record`, every step's observation (rendered) is kept, paired with the clean action
-    chosen from it; the final observation after the last action is not rendered.
+    chosen from it; the final observation after the last action is not rendered. With
+    `detour_steps`, the expert first heads for a cube of the scene drawn from the seed (its own one
+    third of the time; experts.detour).
     """
     rng = np.random.default_rng([seed, 1])  # action noise, independent of the scene's generator
     obs = env.reset(seed, render=record)
-    expert = make_expert(env, grasp_steps)
+    expert = make_expert(env, grasp_steps, detour_steps, decoy_of(env, seed) if detour_steps else 0)
     keys = list(env.cfg.cameras) + list(LOW_DIM)
     frames: dict[str, list] = {k: [] for k in keys}
     actions, states, rewards = [], [], []
@@ -67,3 +70,9 @@ def expert_episode(env: TaskEnv, seed: int, noise: float = 0.0, record: bool = T
         ep.obs = {k: np.stack(v) for k, v in frames.items()}
         ep.states, ep.rewards = np.stack(states), np.array(rewards)
     return ep
+
+
+def decoy_of(env: TaskEnv, seed: int) -> int:
+    """The cube an episode's detour heads for: uniform over the scene's cubes, from the seed alone."""
+    cubes = len(getattr(env.raw, "cube_body_ids", [0]))
+    return int(np.random.default_rng([seed, 2]).integers(cubes))

@@ -1,6 +1,7 @@
 """Scripted experts: a proportional controller on the OSC_POSE delta action, in phases.
 
     expert = make_expert(env)   # after env.reset(seed); make_expert(env, grasp_steps=0) closes until the fingers stop
+    make_expert(env, detour_steps=8, decoy=1)  # lift_colors: first 8 steps towards cube 1, then its own task
     action = expert.act()       # clean (7,) action: [dx dy dz] in [-1, 1], rotation, gripper -1 open / +1 close
 
 Rotation is commanded only where a task needs it (Stack turns the fingers away from a close
@@ -13,10 +14,13 @@ Experts read privileged simulator state (object positions); the policy never see
 """
 from __future__ import annotations
 
+import itertools
 from typing import Callable, Iterator
 
 import numpy as np
 from robosuite.utils import transform_utils as T
+
+from unifs.errors import SpecError
 
 from .swap import CUBE_HALF, slot_xy
 from .task_env import TaskEnv
@@ -122,6 +126,17 @@ def lift_body(env: TaskEnv, body_id: int, grasp_steps: int) -> Actions:
     yield from move(env, lambda: grasped + np.array([0, 0, 0.15]), CLOSE, max_steps=100)
 
 
+def detour(env: TaskEnv, decoy: int, steps: int) -> Actions:
+    """`steps` steps towards the hover point above cube `decoy` of a lift_colors scene (DART-like data:
+    after it the arm's position no longer tells which cube the task wants, so a policy that copies its
+    own motion, as behaviour cloning tends to, cannot; it has to read the instruction)."""
+    ids = getattr(env.raw, "cube_body_ids", None)
+    if ids is None:
+        raise SpecError(f"collect.detour_steps={steps}: task {env.cfg.name} has no cubes to detour to "
+                        "(only lift_colors has)", "collect.detour_steps")
+    yield from hold(env, above(body(env, ids[decoy]), HOVER)(), OPEN, steps)
+
+
 def clear_grasp_yaw(obj: np.ndarray, other: np.ndarray, near: float = 0.10) -> float:
     """Yaw turn (about world z) that puts the fingers' line across the direction to a close neighbour.
 
@@ -164,11 +179,13 @@ SCRIPTS: dict[str, Callable[[TaskEnv, int], Actions]] = {"LiftExpert": lift, "St
 
 
 class Expert:
-    """Steps a task script; once it is finished, sends no motion and keeps the last gripper command."""
+    """Steps a task script (after a detour, if any); once it is finished, sends no motion and keeps the
+    last gripper command."""
 
-    def __init__(self, env: TaskEnv, grasp_steps: int = FIXED_GRASP):
+    def __init__(self, env: TaskEnv, grasp_steps: int = FIXED_GRASP, detour_steps: int = 0, decoy: int = 0):
         self.env = env
-        self.script = SCRIPTS[env.info.expert](env, grasp_steps)
+        script = SCRIPTS[env.info.expert](env, grasp_steps)
+        self.script = itertools.chain(detour(env, decoy, detour_steps), script) if detour_steps else script
         self.last = np.zeros(7)
 
     def act(self) -> np.ndarray:
@@ -180,6 +197,7 @@ class Expert:
         return action.copy()
 
 
-def make_expert(env: TaskEnv, grasp_steps: int = FIXED_GRASP) -> Expert:
-    """An expert for the episode `env` was just reset to (`grasp_steps`: see `close_gripper`)."""
-    return Expert(env, grasp_steps)
+def make_expert(env: TaskEnv, grasp_steps: int = FIXED_GRASP, detour_steps: int = 0, decoy: int = 0) -> Expert:
+    """An expert for the episode `env` was just reset to (`grasp_steps`: see `close_gripper`;
+    `detour_steps`, `decoy`: see `detour`)."""
+    return Expert(env, grasp_steps, detour_steps, decoy)

@@ -14,7 +14,10 @@ difference
 
 A policy that follows the instruction has an instruction_spread near the demo_spread; one that
 ignores it has an instruction_spread near 0 while its empty_spread shows that the text path is
-connected. Writes RUN_DIR/eval/<label>-sensitivity/sensitivity.json (with eval.weights, that
+connected. `by_frame` splits it per frame index and adds, for task j's frame under task i's
+instruction (i != j), the gap of the action to task i's demo action (`to_instruction`) and to task
+j's (`to_frame`): a policy that reads the task off its own motion in the frame (behaviour cloning's
+copycat) is near task j's action wherever the demos have already parted ways. Writes RUN_DIR/eval/<label>-sensitivity/sensitivity.json (with eval.weights, that
 snapshot's step in the label), and prints the three numbers.
 """
 from __future__ import annotations
@@ -70,24 +73,33 @@ def sensitivity(spec: Spec, run_dir: Path, demos: int, frames: list[int]) -> dic
         per_file, actions = files.demos_per_file(), files.actions
         first = np.cumsum([0, *per_file[:-1]])
         instruction, empty, demo = [], [], []
+        by_frame = {t: {"instruction_spread": [], "demo_spread": [], "to_instruction": [], "to_frame": []} for t in frames}
         for k in range(min(demos, *per_file)):
             trajectories = [int(first[f]) + k for f in range(len(per_file))]  # demo k of every file
             for t in frames:
                 if any(t >= files.lengths[i] for i in trajectories):
                     continue
-                for i in trajectories:
+                targets = normalizer.normalize(np.stack([actions[i][t] for i in trajectories]))[:, :3]
+                row = by_frame[t]
+                for j, i in enumerate(trajectories):
                     step = np.array([t])
                     acts = first_actions(policy, files.images(i, step)[0], files.proprio(i, step)[0], ids)
                     instruction.append(mean_pair_gap(acts[:-1]))
                     empty.append(float(np.abs(acts[:-1] - acts[-1]).mean()))
-                targets = normalizer.normalize(np.stack([actions[i][t] for i in trajectories]))[:, :3]
+                    row["instruction_spread"].append(instruction[-1])
+                    for task in range(len(trajectories)):  # task j's frame under another task's instruction
+                        if task != j:
+                            row["to_instruction"].append(float(np.abs(acts[task] - targets[task]).mean()))
+                            row["to_frame"].append(float(np.abs(acts[task] - targets[j]).mean()))
                 demo.append(mean_pair_gap(targets))
+                row["demo_spread"].append(demo[-1])
     finally:
         files.close()
     if not instruction:
         raise SpecError(f"--frames {frames}: no demo is that long", "--frames")
     return {"instruction_spread": float(np.mean(instruction)), "empty_spread": float(np.mean(empty)),
             "demo_spread": float(np.mean(demo)), "frames_per_file": len(demo),
+            "by_frame": {str(t): {k: round(float(np.mean(v)), 4) for k, v in row.items()} for t, row in by_frame.items() if row["demo_spread"]},
             "instructions": texts, "demos": demos, "frames": frames}
 
 
@@ -113,6 +125,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     atomic_write_json(out, report)
     print(f"instruction spread {report['instruction_spread']:.4f}, empty-instruction spread "
           f"{report['empty_spread']:.4f}, demos' spread {report['demo_spread']:.4f} (step {report['weights']['step']}; {out})")
+    for t, row in report["by_frame"].items():
+        print(f"  frame {t}: instruction spread {row['instruction_spread']:.4f}, demos' {row['demo_spread']:.4f}; "
+              f"under another task's instruction the action is {row['to_instruction']:.3f} from that task's demo, "
+              f"{row['to_frame']:.3f} from the frame's own")
     return 0
 
 

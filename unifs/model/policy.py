@@ -23,6 +23,7 @@ from torch import nn
 from unifs.config.model_schema import ModelConfig
 
 from .expert import ActionExpert
+from .film import InstructionFiLM
 from .ffr import ffr, ffr_index
 from .inputs import Observation
 from .llm import LanguageModel
@@ -51,6 +52,7 @@ class UniFSPolicy(nn.Module):
         self.towers = nn.ModuleDict({n: VisionTower(n, t, cfg.image_size, cfg.attention) for n, t in cfg.towers().items()})
         vision_width = sum(t.width for t in self.towers.values())
         self.llm = LanguageModel(cfg.llm, vision_width, cfg.num_action_queries, cfg.attention)
+        self.film = InstructionFiLM(self.llm.width, {n: t.width for n, t in self.towers.items()}) if cfg.instruction_film else None
         latents = self.schedule.expert_latents
         self.expert = ActionExpert(
             self.llm.width, cfg.expert.num_heads, cfg.expert.intermediate_size,
@@ -64,9 +66,10 @@ class UniFSPolicy(nn.Module):
 
     def _units(self) -> list[Unit]:
         units: list[Unit] = []
+        embed_reads = ("images", "text_ids") if self.film else ("images",)
         for name, tower in self.towers.items():
             groups = self.schedule.tower_groups[name]
-            units.append(Unit(f"{name}.embed", groups[0], ("images",), partial(self._tower_embed, name)))
+            units.append(Unit(f"{name}.embed", groups[0], embed_reads, partial(self._tower_embed, name)))
             units += [Unit(f"{name}.{i}", g, (f"{name}.{i - 1}" if i else f"{name}.embed",), partial(self._tower_layer, name, i))
                       for i, g in enumerate(groups)]
         groups = self.schedule.llm_groups
@@ -82,7 +85,11 @@ class UniFSPolicy(nn.Module):
         return units
 
     def _tower_embed(self, name: str, s: State) -> torch.Tensor:
-        return self.towers[name].embed(s["images"])
+        h = self.towers[name].embed(s["images"])
+        if self.film is None:
+            return h
+        ids = s["text_ids"]
+        return self.film(name, h, self.film.pooled(self.llm.embed_tokens(ids), ids != self.tokenizer.pad_id))
 
     def _tower_layer(self, name: str, i: int, s: State) -> torch.Tensor:
         return self.towers[name].layer(i, s[f"{name}.{i - 1}" if i else f"{name}.embed"])

@@ -1,0 +1,22 @@
+# UniFS on lift_colors with two levers against the ignored instruction (docs/benchmarks.md, "lift_colors: why
+# the instruction is ignored"): instruction FiLM on both vision towers' patch embeddings, and every demo's
+# first 4 steps (where the three tasks part ways from one scene) drawn 8 times as often.
+# Otherwise experiments/unifs_lift_colors.yaml: 14000 steps on the 2 CPU cores.
+#   python -m unifs.run experiments/unifs_lift_colors_film.yaml collect.workers=2 eval.workers=2
+#   python -m unifs.evaluate.instruction_sensitivity runs/<training hash> --frames 0,1,2,4,8
+defaults:
+  - model: tiny
+  - task: lift_colors
+  - schedule: ratio_16x
+model:
+  instruction_film: true
+data:
+  early_steps: 4
+  early_weight: 8.0
+components:
+  fsa: true
+  lvi: true
+  mls: true
+train:
+  steps: 14000
+  snapshot_every: 2000  # for the learning curve: python -m unifs.evaluate.snapshots RUN_DIR
