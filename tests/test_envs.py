@@ -206,7 +206,7 @@ def test_swap_milestones_follow_the_episode():
 def test_a_detour_heads_for_the_decoy_cube_first_then_does_its_own_task():
     """collect.detour_steps: the first steps bring the gripper over the decoy (a cube the seed draws),
     and the episode still succeeds on its own task's cube. Lift has no decoy and refuses."""
-    from unifs.envs.expert_rollout import decoy_of
+    from unifs.envs.experts import decoy_of
 
     env = env_for("lift_colors")
     env.select(0)

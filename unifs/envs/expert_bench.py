@@ -25,7 +25,7 @@ from unifs.config import load_spec
 from unifs.errors import SpecError
 
 from .experts import FIXED_GRASP, make_expert
-from .expert_rollout import decoy_of, noisy
+from .expert_rollout import noisy
 from .factory import make_env
 from .tasks import suite_tasks, task_info
 
@@ -35,7 +35,7 @@ def run(env, seed: int, noise: float, render_every: int, grasp_steps: int = FIXE
     """One expert episode, as collection runs it (expert_rollout.expert_episode); (success, steps, renders)."""
     rng = np.random.default_rng([seed, 1])
     env.reset(seed, render=render_every > 0)
-    expert = make_expert(env, grasp_steps, detour_steps, decoy_of(env, seed) if detour_steps else 0)
+    expert = make_expert(env, grasp_steps, detour_steps, seed)
     renders, done, info = int(render_every > 0), False, {"success": False}
     while not done:
         render = render_every > 0 and (env.t + 1) % render_every == 0

@@ -43,7 +43,7 @@ def expert_episode(env: TaskEnv, seed: int, noise: float = 0.0, record: bool = T
     """
     rng = np.random.default_rng([seed, 1])  # action noise, independent of the scene's generator
     obs = env.reset(seed, render=record)
-    expert = make_expert(env, grasp_steps, detour_steps, decoy_of(env, seed) if detour_steps else 0)
+    expert = make_expert(env, grasp_steps, detour_steps, seed)
     keys = list(env.cfg.cameras) + list(LOW_DIM)
     frames: dict[str, list] = {k: [] for k in keys}
     actions, states, rewards = [], [], []
@@ -70,9 +70,3 @@ def expert_episode(env: TaskEnv, seed: int, noise: float = 0.0, record: bool = T
         ep.obs = {k: np.stack(v) for k, v in frames.items()}
         ep.states, ep.rewards = np.stack(states), np.array(rewards)
     return ep
-
-
-def decoy_of(env: TaskEnv, seed: int) -> int:
-    """The cube an episode's detour heads for: uniform over the scene's cubes, from the seed alone."""
-    cubes = len(getattr(env.raw, "cube_body_ids", [0]))
-    return int(np.random.default_rng([seed, 2]).integers(cubes))

@@ -1,7 +1,7 @@
 """Scripted experts: a proportional controller on the OSC_POSE delta action, in phases.
 
     expert = make_expert(env)   # after env.reset(seed); make_expert(env, grasp_steps=0) closes until the fingers stop
-    make_expert(env, detour_steps=8, decoy=1)  # lift_colors: first 8 steps towards cube 1, then its own task
+    make_expert(env, detour_steps=8, seed=s)  # lift_colors: first 8 steps towards a cube the seed draws, then its task
     action = expert.act()       # clean (7,) action: [dx dy dz] in [-1, 1], rotation, gripper -1 open / +1 close
 
 Rotation is commanded only where a task needs it (Stack turns the fingers away from a close
@@ -137,6 +137,12 @@ def detour(env: TaskEnv, decoy: int, steps: int) -> Actions:
     yield from hold(env, above(body(env, ids[decoy]), HOVER)(), OPEN, steps)
 
 
+def decoy_of(env: TaskEnv, seed: int) -> int:
+    """The cube an episode's detour heads for: uniform over the scene's cubes, from the seed alone."""
+    cubes = len(getattr(env.raw, "cube_body_ids", [0]))
+    return int(np.random.default_rng([seed, 2]).integers(cubes))
+
+
 def clear_grasp_yaw(obj: np.ndarray, other: np.ndarray, near: float = 0.10) -> float:
     """Yaw turn (about world z) that puts the fingers' line across the direction to a close neighbour.
 
@@ -182,10 +188,12 @@ class Expert:
     """Steps a task script (after a detour, if any); once it is finished, sends no motion and keeps the
     last gripper command."""
 
-    def __init__(self, env: TaskEnv, grasp_steps: int = FIXED_GRASP, detour_steps: int = 0, decoy: int = 0):
+    def __init__(self, env: TaskEnv, grasp_steps: int = FIXED_GRASP, detour_steps: int = 0, seed: int = 0):
         self.env = env
         script = SCRIPTS[env.info.expert](env, grasp_steps)
-        self.script = itertools.chain(detour(env, decoy, detour_steps), script) if detour_steps else script
+        if detour_steps:
+            script = itertools.chain(detour(env, decoy_of(env, seed), detour_steps), script)
+        self.script = script
         self.last = np.zeros(7)
 
     def act(self) -> np.ndarray:
@@ -197,7 +205,7 @@ class Expert:
         return action.copy()
 
 
-def make_expert(env: TaskEnv, grasp_steps: int = FIXED_GRASP, detour_steps: int = 0, decoy: int = 0) -> Expert:
-    """An expert for the episode `env` was just reset to (`grasp_steps`: see `close_gripper`;
-    `detour_steps`, `decoy`: see `detour`)."""
-    return Expert(env, grasp_steps, detour_steps, decoy)
+def make_expert(env: TaskEnv, grasp_steps: int = FIXED_GRASP, detour_steps: int = 0, seed: int = 0) -> Expert:
+    """An expert for the episode `env` was just reset to (from `seed`; `grasp_steps`: see `close_gripper`;
+    `detour_steps`: see `detour`, its cube drawn from `seed` by `decoy_of`)."""
+    return Expert(env, grasp_steps, detour_steps, seed)

@@ -17,8 +17,9 @@ ignores it has an instruction_spread near 0 while its empty_spread shows that th
 connected. `by_frame` splits it per frame index and adds, for task j's frame under task i's
 instruction (i != j), the gap of the action to task i's demo action (`to_instruction`) and to task
 j's (`to_frame`): a policy that reads the task off its own motion in the frame (behaviour cloning's
-copycat) is near task j's action wherever the demos have already parted ways. Writes RUN_DIR/eval/<label>-sensitivity/sensitivity.json (with eval.weights, that
-snapshot's step in the label), and prints the three numbers.
+copycat) is near task j's action wherever the demos have already parted ways. Writes
+RUN_DIR/eval/<label>-sensitivity/sensitivity.json (with eval.weights, that snapshot's step in the
+label), and prints the three numbers and each frame's.
 """
 from __future__ import annotations
 
@@ -57,6 +58,21 @@ def mean_pair_gap(rows: np.ndarray) -> float:
     return float(np.mean([np.abs(rows[i] - rows[j]).mean() for i, j in itertools.combinations(range(len(rows)), 2)]))
 
 
+SPREADS = ("instruction_spread", "empty_spread", "demo_spread")
+GAPS = (*SPREADS, "to_instruction", "to_frame")
+
+
+def add_gaps(row: dict[str, list[float]], acts: np.ndarray, targets: np.ndarray, j: int) -> None:
+    """Append one frame's gaps: `acts` (instructions + empty, 3) on task j's frame, `targets` (tasks, 3) the
+    tasks' demo actions at that frame."""
+    row["instruction_spread"].append(mean_pair_gap(acts[:-1]))
+    row["empty_spread"].append(float(np.abs(acts[:-1] - acts[-1]).mean()))
+    for task in range(len(targets)):  # task j's frame under another task's instruction
+        if task != j:
+            row["to_instruction"].append(float(np.abs(acts[task] - targets[task]).mean()))
+            row["to_frame"].append(float(np.abs(acts[task] - targets[j]).mean()))
+
+
 def sensitivity(spec: Spec, run_dir: Path, demos: int, frames: list[int]) -> dict:
     policy, normalizer = load_trained(spec, run_dir, torch.device("cpu"))
     files = open_files(dataset_paths(spec), spec.task.cameras, 0, 0)
@@ -72,8 +88,7 @@ def sensitivity(spec: Spec, run_dir: Path, demos: int, frames: list[int]) -> dic
                             "them apart; give it more tokens", "model.llm.max_text_tokens")
         per_file, actions = files.demos_per_file(), files.actions
         first = np.cumsum([0, *per_file[:-1]])
-        instruction, empty, demo = [], [], []
-        by_frame = {t: {"instruction_spread": [], "demo_spread": [], "to_instruction": [], "to_frame": []} for t in frames}
+        by_frame = {t: {key: [] for key in GAPS} for t in frames}
         for k in range(min(demos, *per_file)):
             trajectories = [int(first[f]) + k for f in range(len(per_file))]  # demo k of every file
             for t in frames:
@@ -81,25 +96,20 @@ def sensitivity(spec: Spec, run_dir: Path, demos: int, frames: list[int]) -> dic
                     continue
                 targets = normalizer.normalize(np.stack([actions[i][t] for i in trajectories]))[:, :3]
                 row = by_frame[t]
+                row["demo_spread"].append(mean_pair_gap(targets))
                 for j, i in enumerate(trajectories):
                     step = np.array([t])
                     acts = first_actions(policy, files.images(i, step)[0], files.proprio(i, step)[0], ids)
-                    instruction.append(mean_pair_gap(acts[:-1]))
-                    empty.append(float(np.abs(acts[:-1] - acts[-1]).mean()))
-                    row["instruction_spread"].append(instruction[-1])
-                    for task in range(len(trajectories)):  # task j's frame under another task's instruction
-                        if task != j:
-                            row["to_instruction"].append(float(np.abs(acts[task] - targets[task]).mean()))
-                            row["to_frame"].append(float(np.abs(acts[task] - targets[j]).mean()))
-                demo.append(mean_pair_gap(targets))
-                row["demo_spread"].append(demo[-1])
+                    add_gaps(row, acts, targets, j)
     finally:
         files.close()
-    if not instruction:
+    rows = {t: row for t, row in by_frame.items() if row["demo_spread"]}
+    if not rows:
         raise SpecError(f"--frames {frames}: no demo is that long", "--frames")
-    return {"instruction_spread": float(np.mean(instruction)), "empty_spread": float(np.mean(empty)),
-            "demo_spread": float(np.mean(demo)), "frames_per_file": len(demo),
-            "by_frame": {str(t): {k: round(float(np.mean(v)), 4) for k, v in row.items()} for t, row in by_frame.items() if row["demo_spread"]},
+    total = {key: [gap for row in rows.values() for gap in row[key]] for key in GAPS}
+    return {**{key: float(np.mean(total[key])) for key in SPREADS}, "frames_per_file": len(total["demo_spread"]),
+            "by_frame": {str(t): {key: round(float(np.mean(v)), 4) for key, v in row.items() if key != "empty_spread"}
+                         for t, row in rows.items()},
             "instructions": texts, "demos": demos, "frames": frames}
 
 

@@ -66,7 +66,7 @@ class UniFSPolicy(nn.Module):
 
     def _units(self) -> list[Unit]:
         units: list[Unit] = []
-        embed_reads = ("images", "text_ids") if self.film else ("images",)
+        embed_reads = ("images", "text_ids") if self.film is not None else ("images",)
         for name, tower in self.towers.items():
             groups = self.schedule.tower_groups[name]
             units.append(Unit(f"{name}.embed", groups[0], embed_reads, partial(self._tower_embed, name)))
