@@ -1,15 +1,14 @@
 # Drift-triggered refresh on the language suite (a subset of sweeps/adaptive.yaml's settings, 14 rows of
-# 90 episodes): one training (experiments/unifs_lift_colors.yaml), then eval.* only, all rows
+# 90 episodes): one training (experiments/unifs_lift_colors_film.yaml, the suite recipe that follows its
+# instruction), then eval.* only, all rows
 # on the same episodes (episode i: task i % 3, seed eval.seed + i; paired comparisons). The rows run in
 # this order, the training schedule's neighbours and the drift rows first, so a sweep stopped early has them.
 #   fixed/...   nine nested schedules spanning 1x to 128x (each interval dividing the next);
 #   drift/...   one threshold for every slow group, with the maxima of ratio_128x;
 #   random/...  the controls, with the same maxima (a drift row's matched control: analysis.frontier).
-# Not run yet: the suite's policy does not follow its instruction (docs/benchmarks.md, "lift_colors: one
-# policy for three instructions"), so its success is not yet a measure a frontier can compare.
 # Then: python -m analysis.frontier sweeps_out/adaptive_lift_colors (the sweep runs it too).
 name: adaptive_lift_colors
-base: experiments/unifs_lift_colors.yaml
+base: experiments/unifs_lift_colors_film.yaml
 overrides: [eval.episodes=90]
 grid:
   setting:
