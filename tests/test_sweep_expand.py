@@ -80,6 +80,29 @@ def test_eval_only_rows_share_one_training(tmp_path):
     assert not any(arg.startswith("eval.") for arg in trains[0].command)  # training never sees eval-only keys
 
 
+def test_an_evaluation_is_its_row_whatever_eval_knobs_the_run_was_trained_with(tmp_path):
+    """unifs.evaluate starts from the run's saved spec, which keeps a training command's eval.* (here a
+    seed, workers and episodes); the sweep's command must still give every row exactly its own eval section."""
+    from dataclasses import replace
+
+    from unifs.config import load_spec
+    from unifs.config.load import dump_spec
+    from unifs.evaluate.__main__ import load_eval_spec
+
+    s = load_sweep(sweep_file(tmp_path, overrides=["eval.episodes=3"], grid={"setting": {
+        "fixed": ["eval.intervals=[1,1,1,1,1]"],
+        "drift": ["eval.refresh=drift", "eval.drift_thresholds=[0,0.1,0.1,.inf,.inf]", "eval.max_intervals=[1,2,4,8,16]"]}}))
+    planned = plan_rows(s, tmp_path / "runs")
+    run_dir = planned[0].run_dir
+    run_dir.mkdir(parents=True)
+    (run_dir / "config.yaml").write_text(dump_spec(load_spec(BASE, ["eval.seed=777", "eval.workers=3", "eval.episodes=9"])))
+    _, evals = jobs_of(s, planned)
+    for job, p in zip(evals, planned):
+        got = load_eval_spec(run_dir, job.command[4:])
+        assert replace(got.eval, label="") == replace(p.spec.eval, label=""), p.row.label
+        assert got.eval.seed == 1000 and got.eval.episodes == 3 and got.eval.label == p.eval_dir.name
+
+
 def test_exclude_drops_the_combinations_that_match_an_entry(tmp_path):
     grid = {"row": {"a": [], "b": [], "c": []}, "task": {"lift": "task=lift", "stack": "task=stack"}}
     s = load_sweep(sweep_file(tmp_path, grid=grid, exclude=[{"row": "b", "task": "stack"}, {"row": "c"}]))
@@ -92,7 +115,7 @@ def test_exclude_drops_the_combinations_that_match_an_entry(tmp_path):
 
 def test_shipped_sweeps_expand_and_validate(tmp_path):
     counts = {"smoke": (2, 4), "ablation": (16, 16), "seeds": (21, 21), "freq_ratio": (1, 9), "adaptive": (1, 353),
-              "delay": (2, 10), "adaptive_lift_colors": (1, 14)}
+              "delay": (2, 10), "adaptive_lift_colors": (1, 17)}
     for name, (n_train, n_eval) in counts.items():
         s = load_sweep(ROOT / "sweeps" / f"{name}.yaml")
         trains, evals = jobs_of(s, plan_rows(s, tmp_path / "runs"))

@@ -8,6 +8,8 @@ from dataclasses import dataclass
 from dataclasses import fields as dataclass_fields
 from pathlib import Path
 
+import yaml
+
 from unifs.config import Spec, load_spec, training_hash
 from unifs.config.fields import at_neutral
 from unifs.run_dirs import find_run_dir, is_trained
@@ -37,6 +39,14 @@ def eval_hash(spec: Spec) -> str:
               if f.name not in NOT_EVAL_IDENTITY and not at_neutral(f, getattr(spec.eval, f.name))}
     fields["intervals"] = spec.inference_intervals()
     return hashlib.sha256(json.dumps(fields, sort_keys=True).encode()).hexdigest()[:6]
+
+
+def eval_section(spec: Spec) -> str:
+    """The row's whole eval section as one override. `python -m unifs.evaluate RUN_DIR` starts from the spec
+    the training saved, which keeps the eval.* its training command was given (`unifs.run ... eval.seed=S`);
+    stating every knob makes the evaluation the row's, whatever command trained the run."""
+    values = {f.name: getattr(spec.eval, f.name) for f in dataclass_fields(spec.eval) if f.name != "label"}
+    return "eval=" + yaml.safe_dump(values, default_flow_style=True, width=float("inf")).strip()
 
 
 def eval_dir_of(spec: Spec, run_dir: Path) -> Path:
@@ -101,7 +111,7 @@ def jobs_of(sweep: Sweep, planned: list[Planned]) -> tuple[list[Job], list[Job]]
             )
         evals.append(Job(
             kind="eval", name=p.row.label,
-            command=[sys.executable, "-m", "unifs.evaluate", str(p.run_dir), *p.row.eval_overrides,
+            command=[sys.executable, "-m", "unifs.evaluate", str(p.run_dir), eval_section(p.spec),
                      f"eval.label={p.eval_dir.name}"],
             run_dir=p.run_dir, log=p.eval_dir / "eval.out", done=(p.eval_dir / "eval.json").is_file(), needs=p.hash,
             detail=eval_detail(p.spec), spec=p.spec,
