@@ -9,7 +9,7 @@
 #               with the same maxima. A drift setting's own control (its per-group refresh rates) is the
 #               row `python -m analysis.frontier` prints for it, from its eval.json's trigger_prob.
 # The thresholds are a grid to search, not measured values: analysis.cosine_dynamics shows the drift scale.
-# The rows run in this order. The first 22 are a segment that answers the question on its own (the trained
+# The rows run in this order. The first 24 are a segment that answers the question on its own (the trained
 # schedule's neighbours, the drift grid's middle and its random controls); stop the sweep after them with
 # SIGTERM, and a rerun of the same command goes on with the rest (a stopped sweep writes the rows it has).
 # Then: python -m analysis.frontier sweeps_out/adaptive (the sweep runs it too).
@@ -24,9 +24,11 @@ grid:
     drift/t0.01-max16x: [eval.refresh=drift, 'eval.drift_thresholds=[0,0.01,0.01,0.01,0.01]', 'eval.max_intervals=[1,2,4,8,16]']
     drift/t0.03-max16x: [eval.refresh=drift, 'eval.drift_thresholds=[0,0.03,0.03,0.03,0.03]', 'eval.max_intervals=[1,2,4,8,16]']
     drift/t0.1-max16x: [eval.refresh=drift, 'eval.drift_thresholds=[0,0.1,0.1,0.1,0.1]', 'eval.max_intervals=[1,2,4,8,16]']
+    drift/t0.3-max16x: [eval.refresh=drift, 'eval.drift_thresholds=[0,0.3,0.3,0.3,0.3]', 'eval.max_intervals=[1,2,4,8,16]']
     drift/t0.01-max128x: [eval.refresh=drift, 'eval.drift_thresholds=[0,0.01,0.01,0.01,0.01]', 'eval.max_intervals=[1,8,32,64,128]']
     drift/t0.03-max128x: [eval.refresh=drift, 'eval.drift_thresholds=[0,0.03,0.03,0.03,0.03]', 'eval.max_intervals=[1,8,32,64,128]']
     drift/t0.1-max128x: [eval.refresh=drift, 'eval.drift_thresholds=[0,0.1,0.1,0.1,0.1]', 'eval.max_intervals=[1,8,32,64,128]']
+    drift/t0.3-max128x: [eval.refresh=drift, 'eval.drift_thresholds=[0,0.3,0.3,0.3,0.3]', 'eval.max_intervals=[1,8,32,64,128]']
     random/p0.25-max16x: [eval.refresh=random, 'eval.refresh_probs=[1,0.25,0.25,0.25,0.25]', 'eval.max_intervals=[1,2,4,8,16]']
     random/p0.5-max16x: [eval.refresh=random, 'eval.refresh_probs=[1,0.5,0.5,0.5,0.5]', 'eval.max_intervals=[1,2,4,8,16]']
     random/p0.25-max128x: [eval.refresh=random, 'eval.refresh_probs=[1,0.25,0.25,0.25,0.25]', 'eval.max_intervals=[1,8,32,64,128]']
@@ -361,10 +363,8 @@ grid:
     fixed/ratio_24x: eval.schedule=ratio_24x
     drift/t0.001-max16x: [eval.refresh=drift, 'eval.drift_thresholds=[0,0.001,0.001,0.001,0.001]', 'eval.max_intervals=[1,2,4,8,16]']
     drift/t0.003-max16x: [eval.refresh=drift, 'eval.drift_thresholds=[0,0.003,0.003,0.003,0.003]', 'eval.max_intervals=[1,2,4,8,16]']
-    drift/t0.3-max16x: [eval.refresh=drift, 'eval.drift_thresholds=[0,0.3,0.3,0.3,0.3]', 'eval.max_intervals=[1,2,4,8,16]']
     drift/t0.001-max128x: [eval.refresh=drift, 'eval.drift_thresholds=[0,0.001,0.001,0.001,0.001]', 'eval.max_intervals=[1,8,32,64,128]']
     drift/t0.003-max128x: [eval.refresh=drift, 'eval.drift_thresholds=[0,0.003,0.003,0.003,0.003]', 'eval.max_intervals=[1,8,32,64,128]']
-    drift/t0.3-max128x: [eval.refresh=drift, 'eval.drift_thresholds=[0,0.3,0.3,0.3,0.3]', 'eval.max_intervals=[1,8,32,64,128]']
     random/p0.1-max16x: [eval.refresh=random, 'eval.refresh_probs=[1,0.1,0.1,0.1,0.1]', 'eval.max_intervals=[1,2,4,8,16]']
     random/p0.75-max16x: [eval.refresh=random, 'eval.refresh_probs=[1,0.75,0.75,0.75,0.75]', 'eval.max_intervals=[1,2,4,8,16]']
     random/p0.9-max16x: [eval.refresh=random, 'eval.refresh_probs=[1,0.9,0.9,0.9,0.9]', 'eval.max_intervals=[1,2,4,8,16]']
