@@ -37,10 +37,6 @@ class Row:
     def train_overrides(self) -> tuple[str, ...]:
         return tuple(o for o in self.overrides if not is_eval_override(o))
 
-    @property
-    def eval_overrides(self) -> tuple[str, ...]:
-        return tuple(o for o in self.overrides if is_eval_override(o))
-
 
 @dataclass
 class Sweep:

@@ -4,7 +4,7 @@ from __future__ import annotations
 import hashlib
 import json
 import sys
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from dataclasses import fields as dataclass_fields
 from pathlib import Path
 
@@ -45,7 +45,8 @@ def eval_section(spec: Spec) -> str:
     """The row's whole eval section as one override. `python -m unifs.evaluate RUN_DIR` starts from the spec
     the training saved, which keeps the eval.* its training command was given (`unifs.run ... eval.seed=S`);
     stating every knob makes the evaluation the row's, whatever command trained the run."""
-    values = {f.name: getattr(spec.eval, f.name) for f in dataclass_fields(spec.eval) if f.name != "label"}
+    values = asdict(spec.eval)
+    del values["label"]
     return "eval=" + yaml.safe_dump(values, default_flow_style=True, width=float("inf")).strip()
 
 
