@@ -28,7 +28,7 @@ data:
   window: 128
   samples_per_traj: 16
 train:
-  gpus: 4
+  processes: 4
   trajectories_per_batch: 4
   lr: 1.0e-5
   lr_schedule: constant

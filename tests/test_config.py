@@ -220,6 +220,14 @@ def test_schedule_not_nested_or_wrong_length_is_refused_with_reason():
         load_spec(UNIFS, ["schedule.intervals=[0,2,4,8,16]"])
 
 
+def test_training_processes_must_split_the_batch():
+    assert load_spec(UNIFS, ["train.processes=2", "train.trajectories_per_batch=4"]).train.processes == 2
+    with pytest.raises(SpecError, match=r"train.trajectories_per_batch=3 does not split evenly over train.processes=2"):
+        load_spec(UNIFS, ["train.processes=2", "train.trajectories_per_batch=3"])
+    with pytest.raises(SpecError, match=r"train.processes=0: must be >= 1"):
+        load_spec(UNIFS, ["train.processes=0"])
+
+
 def test_early_step_weighting_is_bounded():
     with pytest.raises(SpecError, match=r"data.early_steps=-1.*need early_steps >= 0 and early_weight > 0"):
         load_spec(UNIFS, ["data.early_steps=-1"])

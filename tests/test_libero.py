@@ -144,7 +144,7 @@ def test_paper_specs_load_with_the_paper_settings():
     for name, steps in SUITES.items():
         spec = load_spec(ROOT / f"experiments/paper_{name}.yaml")
         assert (spec.model.name, spec.task.name, spec.task.horizon, spec.model.chunk_size) == ("paper", name, steps, 8)
-        assert (spec.data.window, spec.data.samples_per_traj, spec.train.gpus, spec.train.trajectories_per_batch) == (128, 16, 4, 4)
+        assert (spec.data.window, spec.data.samples_per_traj, spec.train.processes, spec.train.trajectories_per_batch) == (128, 16, 4, 4)
         assert (spec.train.lr, spec.train.lr_schedule, spec.eval.exec_horizon) == (1e-5, "constant", 8)
         assert spec.schedule.intervals == [1, 2, 4, 8, 16]
 

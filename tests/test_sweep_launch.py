@@ -28,10 +28,10 @@ SETTINGS = {"partition": "gpu", "time_min": 240, "gpus_per_node": 1, "cpus_per_t
             "account": "lab"}
 
 
-def job(tmp_path: Path, name: str, command: list[str], kind: str = "eval", gpus: int = 1) -> Job:
+def job(tmp_path: Path, name: str, command: list[str], kind: str = "eval", processes: int = 1) -> Job:
     run_dir = tmp_path / "runs" / name
     return Job(kind=kind, name=name, command=command, run_dir=run_dir, log=run_dir / f"{kind}.out", done=False,
-               gpus=gpus)
+               processes=processes)
 
 
 def python(code: str) -> list[str]:
@@ -65,7 +65,7 @@ def test_multi_gpu_training_starts_under_torchrun(tmp_path):
     from torch.distributed.run import get_args_parser
 
     path = tmp_path / "s.yaml"
-    path.write_text(yaml.safe_dump({"base": str(BASE), "overrides": ["train.gpus=2"]}))
+    path.write_text(yaml.safe_dump({"base": str(BASE), "overrides": ["train.processes=2"]}))
     sweep = load_sweep(path)
     trains, evals = jobs_of(sweep, plan_rows(sweep, tmp_path / "runs"))
     command = torchrun(trains[0])
@@ -75,13 +75,13 @@ def test_multi_gpu_training_starts_under_torchrun(tmp_path):
     assert args.training_script == "unifs.train"
     assert args.training_script_args == trains[0].command[3:]
     assert torchrun(evals[0]) == evals[0].command  # evaluation: one process
-    single = job(tmp_path, "one", [sys.executable, "-m", "unifs.train", str(BASE)], kind="train", gpus=1)
+    single = job(tmp_path, "one", [sys.executable, "-m", "unifs.train", str(BASE)], kind="train", processes=1)
     assert torchrun(single) == single.command
 
 
 def test_sweep_file_settings_reach_the_sbatch_script(tmp_path, fake_slurm):
     launcher = SlurmLauncher(SETTINGS, tmp_path / "slurm")
-    train = job(tmp_path, "abc123", [sys.executable, "-m", "unifs.train", str(BASE)], kind="train", gpus=2)
+    train = job(tmp_path, "abc123", [sys.executable, "-m", "unifs.train", str(BASE)], kind="train", processes=2)
     handles = [launcher.submit(train), launcher.submit(job(tmp_path, "abc123", python("pass")))]
     assert [h.job_id for h in handles] == ["4200", "4201"]
     train_flags, eval_flags = (sbatch_flags(fake_slurm / f"{n}.sh") for n in (0, 1))

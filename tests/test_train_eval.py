@@ -279,16 +279,22 @@ def test_two_gloo_processes_match_one_process_also_across_sigterm_and_resume(dem
             torch.testing.assert_close(b[part][k], a[part][k], rtol=0, atol=1e-4, msg=f"{part} {k}")
 
 
+def nan_demos(demos: Path, path: Path) -> Path:
+    """A copy of `demos` whose demo 1 has NaN actions."""
+    import h5py
+    import shutil
+
+    shutil.copy(demos, path)
+    with h5py.File(path, "r+") as f:
+        f["data/demo_1/actions"][...] = float("nan")
+    return path
+
+
 def test_a_nan_on_one_process_stops_every_process(demos, tmp_path):
     """One rank's NaN (demo 1's actions are NaN; the sampler's seed gives it to one rank at the first
     step it is drawn) stops both ranks at the same step, instead of leaving the other in the all-reduce;
     the run exits 1, a failed run's status (docs/training.md), and so does torchrun."""
-    import h5py
-    import shutil
-
-    bad = shutil.copy(demos, tmp_path / "nan_demo.hdf5")
-    with h5py.File(bad, "r+") as f:
-        f["data/demo_1/actions"][...] = float("nan")
+    bad = nan_demos(demos, tmp_path / "nan_demo.hdf5")
     cmd = torchrun(UNIFS, *MICRO, f"data.path={bad}", "train.steps=6", "train.trajectories_per_batch=2",
                    f"run.dir={tmp_path / 'run'}")
     proc = run(cmd, env=child_env(OMP_NUM_THREADS="1"), timeout=300)
@@ -300,6 +306,27 @@ def test_a_nan_on_one_process_stops_every_process(demos, tmp_path):
     # the first rank to exit, as torchrun reports it (it then stops the other): 1, as a failed run exits
     root_cause = re.search(r"Root Cause \(first observed failure\):.*?exitcode\s*:\s*(-?\d+)", proc.stderr, re.S)
     assert root_cause and root_cause.group(1) == "1", proc.stderr[-3000:]
+
+
+def test_unifs_run_with_two_processes_trains_under_torchrun_then_evaluates_once(demos, tmp_path):
+    """`python -m unifs.run … train.processes=2` (what `make run` does on 2 cores) trains in two gloo
+    processes, with one process's losses, then evaluates; a training that fails under torchrun fails
+    the run, with torchrun's status and the trainer's reason."""
+    common = [*MICRO, f"data.path={demos}", "train.steps=3", "eval.episodes=1", "eval.max_steps=8"]
+    one = train_run(load_spec(UNIFS, [*common, f"run.dir={tmp_path / 'one'}"]))
+    two = tmp_path / "two"
+    cmd = [PYTHON, "-m", "unifs.run", UNIFS, *common, "train.processes=2", f"run.dir={two}"]
+    proc = run(cmd, env=child_env(OMP_NUM_THREADS="1"), timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    for a, b in zip(log_rows(one), log_rows(two), strict=True):
+        assert float(a["loss"]) == pytest.approx(float(b["loss"]), rel=1e-5, abs=1e-6), a["step"]
+    assert len(list((two / "eval").glob("*/eval.json"))) == 1
+    nan = nan_demos(demos, tmp_path / "nan_demo.hdf5")
+    bad = run([PYTHON, "-m", "unifs.run", UNIFS, *common, f"data.path={nan}", "train.steps=6", "train.processes=2",
+               f"run.dir={tmp_path / 'nan'}"], env=child_env(OMP_NUM_THREADS="1"), timeout=300)
+    assert bad.returncode == 1, bad.stderr[-3000:]
+    assert "error: loss is nan" in bad.stderr and "the training under torchrun (2 processes) exited with status 1" in bad.stderr
+    assert not (tmp_path / "nan" / "eval").exists()
 
 
 def test_action_fit_measures_correlation_and_shrinkage(demos, tmp_path):

@@ -2,7 +2,7 @@
 
 Only fields declared with `training=True` (the default of `knob`) enter the hash; evaluation,
 run location, device, logging and labels do not. So `eval.*`, `run.*`, an inference schedule,
-`train.device`, `train.gpus`, `train.log_every`, `train.checkpoint_every`, `collect.workers`
+`train.device`, `train.processes`, `train.log_every`, `train.checkpoint_every`, `collect.workers`
 and `schedule.name` map to the same trained run. A knob at its declared neutral value (see
 `knob(neutral=…)`) is left out too.
 """

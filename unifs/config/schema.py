@@ -59,7 +59,9 @@ class TrainConfig:
     )
     seed: int = knob(0, "seed of python, numpy and torch")
     device: str = knob("auto", "auto | cpu | cuda", training=False)
-    gpus: int = knob(1, "processes for torchrun (the global batch stays the same)", training=False)
+    processes: int = knob(
+        1, "training processes (data parallel, under torchrun): one per GPU, or one per core on a CPU (gloo); the "
+        "global batch stays the same", training=False)
     debug: bool = knob(False, "smoke mode: a few steps on tiny data")
     log_every: int = knob(25, "steps between log rows", training=False)
     checkpoint_every: int = knob(250, "steps between checkpoints", training=False)
@@ -183,10 +185,14 @@ class Spec:
                             f"{self.train.steps}]", "train.interval1_steps")
         positive = {"train.steps": self.train.steps, "train.trajectories_per_batch": self.train.trajectories_per_batch,
                     "data.samples_per_traj": self.data.samples_per_traj, "data.window": self.data.window,
-                    "eval.exec_horizon": self.eval.exec_horizon, "model.chunk_size": self.model.chunk_size}
+                    "eval.exec_horizon": self.eval.exec_horizon, "model.chunk_size": self.model.chunk_size,
+                    "train.processes": self.train.processes}
         for key, value in positive.items():
             if value < 1:
                 raise SpecError(f"{key}={value}: must be >= 1", key)
+        if self.train.trajectories_per_batch % self.train.processes:
+            raise SpecError(f"train.trajectories_per_batch={self.train.trajectories_per_batch} does not split evenly over "
+                            f"train.processes={self.train.processes}; use a multiple of it", "train.trajectories_per_batch")
         if self.data.task_sampling not in ("demos", "balanced"):
             raise SpecError(f"data.task_sampling={self.data.task_sampling!r}: expected demos or balanced",
                             "data.task_sampling")

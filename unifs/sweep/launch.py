@@ -23,6 +23,7 @@ from typing import Any, Callable
 from unifs.errors import SpecError
 from unifs.signals import sigterm_interrupts
 from unifs.sweep.plan import Job
+from unifs.torchrun import torchrun_command
 
 Report = Callable[[Job, int, float], None]
 LAUNCHER_KEYS = {"kind", "jobs", "slurm"}
@@ -42,13 +43,11 @@ NOT_FINISHED = 1  # the exit status reported for a job that submitit could not s
 
 
 def torchrun(job: Job) -> list[str]:
-    """A training with train.gpus > 1 starts under torchrun, one process per GPU."""
-    if job.kind != "train" or job.gpus <= 1:
+    """A training with train.processes > 1 starts under torchrun."""
+    if job.kind != "train" or job.processes <= 1:
         return job.command
     python, _, module, *args = job.command  # [python, -m, unifs.train, ...]
-    # --standalone: a free local port for the rendezvous, so parallel jobs on one node do not collide
-    return [python, "-m", "torch.distributed.run", "--standalone", f"--nproc_per_node={job.gpus}",
-            "-m", module, *args]
+    return torchrun_command(job.processes, module, args, python)
 
 
 def run_logged(command: list[str], log_path: Path, threads: int, cwd: str | None = None,
@@ -81,7 +80,8 @@ class LocalLauncher:
             if self.stopping:
                 return
             t0 = time.time()
-            rc = run_logged(torchrun(job), job.log, self.threads, started=self.track)
+            threads = max(1, self.threads // job.processes)  # a torchrun job's processes share its cores
+            rc = run_logged(torchrun(job), job.log, threads, started=self.track)
             report(job, rc, time.time() - t0)
 
         pool = ThreadPoolExecutor(self.jobs)
@@ -153,8 +153,8 @@ def slurm_parameters(settings: Any) -> dict[str, Any]:
 def job_parameters(base: dict[str, Any], job: Job) -> dict[str, Any]:
     """One job's submitit parameters: the sweep file's, its name, and a GPU per torchrun process."""
     params = {**base, "name": f"unifs-{job.kind}-{job.run_dir.name}"}
-    if job.kind == "train" and job.gpus > 1:
-        params["gpus_per_node"] = max(job.gpus, base.get("gpus_per_node", 0))
+    if job.kind == "train" and job.processes > 1:
+        params["gpus_per_node"] = max(job.processes, base.get("gpus_per_node", 0))
     return params
 
 

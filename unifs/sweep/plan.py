@@ -26,7 +26,7 @@ class Job:
     run_dir: Path
     log: Path
     done: bool
-    gpus: int = 1
+    processes: int = 1  # training processes under torchrun
     needs: str = ""  # training hash an evaluation waits for
     detail: str = ""  # what the job trains or evaluates, for the plan
     spec: Spec | None = None
@@ -107,7 +107,7 @@ def jobs_of(sweep: Sweep, planned: list[Planned]) -> tuple[list[Job], list[Job]]
             trains[p.hash] = Job(
                 kind="train", name=f"{p.row.train_label} ({p.hash})",
                 command=[sys.executable, "-m", "unifs.train", str(sweep.base), *p.row.train_overrides, f"run.dir={p.run_dir}"],
-                run_dir=p.run_dir, log=p.run_dir / "train.out", done=is_trained(p.run_dir), gpus=p.spec.train.gpus,
+                run_dir=p.run_dir, log=p.run_dir / "train.out", done=is_trained(p.run_dir), processes=p.spec.train.processes,
                 detail=training_detail(p.spec), spec=p.spec,
             )
         evals.append(Job(

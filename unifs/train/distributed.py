@@ -8,6 +8,8 @@ import torch
 import torch.distributed as dist
 
 from unifs.device import pick_device
+from unifs.errors import SpecError
+from unifs.torchrun import under_torchrun
 
 
 @dataclass(frozen=True)
@@ -24,10 +26,14 @@ class World:
 def init_world(device_name: str) -> World:
     """Join the torchrun process group when launched by torchrun, else a world of one."""
     device = pick_device(device_name)
-    if "RANK" not in os.environ:
+    if not under_torchrun():
         return World(0, 1, device)
     local_rank = int(os.environ.get("LOCAL_RANK", 0))
     if device.type == "cuda":
+        if local_rank >= torch.cuda.device_count():
+            raise SpecError(f"{os.environ.get('LOCAL_WORLD_SIZE', local_rank + 1)} training processes on this node, but it has "
+                            f"{torch.cuda.device_count()} GPUs: set train.processes (or --nproc_per_node) to the GPU "
+                            "count, or train.device=cpu", "train.processes")
         torch.cuda.set_device(local_rank)
         device = torch.device("cuda", local_rank)
     if not dist.is_initialized():
@@ -64,3 +70,4 @@ def from_main(world: World, obj):
     box = [obj]
     dist.broadcast_object_list(box, src=0)
     return box[0]
+
