@@ -182,19 +182,21 @@ def test_the_instruction_check_command_writes_and_prints_the_confusion_matrix(ru
     assert protocol_of(load_spec(run_dir).task).chance_level == pytest.approx(1 / 3)
 
 
+def test_training_refuses_instructions_that_truncate_to_the_same_tokens(folder, tmp_path):
+    spec = spec_for(folder, "train.steps=1", "model.llm.max_text_tokens=8", f"run.dir={tmp_path / 'run8'}")
+    with pytest.raises(SpecError, match=r"'lift the red cube' and 'lift the green cube' are the same after tokenising "
+                                        r"to model.llm.max_text_tokens=8 tokens"):  # 8 bytes: 'lift the'
+        loop.train(spec, claim_run_dir(spec))
+
+
 def test_instruction_sensitivity_compares_the_suite_instructions_on_the_runs_own_demo_frames(run_dir, folder, tmp_path,
                                                                                               capsys):
     from unifs.evaluate.instruction_sensitivity import main as sensitivity_main, mean_pair_gap
 
-    with pytest.raises(SpecError, match="max_text_tokens=8"):  # micro keeps 8 bytes: 'lift the'
-        sensitivity_main([str(run_dir)])
-    spec = spec_for(folder, "train.steps=2", "model.llm.max_text_tokens=24", f"run.dir={tmp_path / 'run24'}")
-    run24 = claim_run_dir(spec)
-    loop.train(spec, run24)
-    assert sensitivity_main([str(run24), "--demos", "1", "--frames", "0,2"]) == 0
-    report = json.loads((run24 / "eval" / "train-h4-sensitivity" / "sensitivity.json").read_text())
+    assert sensitivity_main([str(run_dir), "--demos", "1", "--frames", "0,2"]) == 0
+    report = json.loads((run_dir / "eval" / "train-h4-sensitivity" / "sensitivity.json").read_text())
     assert report["instructions"] == [f"lift the {c} cube" for c in COLOURS] and report["frames_per_file"] == 2
-    normalizer = ActionNormalizer.load(run24 / "normalization.json")
+    normalizer = ActionNormalizer.load(run_dir / "normalization.json")
     demo_gaps = []
     for t in (0, 2):  # demo 0 of every file is the same scene (collection seeds), so the gap is the target's
         acts = []
@@ -208,4 +210,4 @@ def test_instruction_sensitivity_compares_the_suite_instructions_on_the_runs_own
     assert report["instruction_spread"] > 0 and report["empty_spread"] > 0  # random weights: the text reaches the action
     assert "instruction spread" in capsys.readouterr().out
     with pytest.raises(SpecError, match="no demo is that long"):
-        sensitivity_main([str(run24), "--frames", "100000"])
+        sensitivity_main([str(run_dir), "--frames", "100000"])

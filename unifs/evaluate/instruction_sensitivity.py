@@ -82,10 +82,6 @@ def sensitivity(spec: Spec, run_dir: Path, demos: int, frames: list[int]) -> dic
             raise SpecError(f"{run_dir}: trained on one instruction ({texts[0]!r}); the check compares a suite's "
                             "instructions (task=lift_colors, a LIBERO suite, or data.paths with several files)", "task.name")
         ids = policy.tokenize([*texts, ""])  # the suite's instructions, then the empty one
-        if len({tuple(row.tolist()) for row in ids[:-1]}) < len(set(texts)):
-            raise SpecError(f"{run_dir}: the suite's instructions {texts} are the same after tokenising to "
-                            f"model.llm.max_text_tokens={spec.model.llm.max_text_tokens} tokens: the policy cannot tell "
-                            "them apart; give it more tokens", "model.llm.max_text_tokens")
         per_file, actions = files.demos_per_file(), files.actions
         first = np.cumsum([0, *per_file[:-1]])
         by_frame = {t: {key: [] for key in GAPS} for t in frames}

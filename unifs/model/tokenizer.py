@@ -41,5 +41,17 @@ class PretrainedTokenizer:
         return ids
 
 
+def tokenised_alike(texts: list[str], ids: torch.Tensor) -> list[tuple[str, str]]:
+    """Pairs of different texts whose token ids (`ids`, one row per text) are the same: truncation
+    made them one instruction."""
+    first: dict[tuple[int, ...], str] = {}
+    pairs = []
+    for text, row in zip(texts, ids.tolist()):
+        other = first.setdefault(tuple(row), text)
+        if other != text:
+            pairs.append((other, text))
+    return pairs
+
+
 def build_tokenizer(pretrained_dir: str, length: int) -> ByteTokenizer | PretrainedTokenizer:
     return PretrainedTokenizer(pretrained_dir, length) if pretrained_dir else ByteTokenizer(length)

@@ -17,6 +17,7 @@ from unifs.config import Spec
 from unifs.data import build_loader
 from unifs.errors import SpecError
 from unifs.model.inputs import Observation
+from unifs.model.tokenizer import tokenised_alike
 from unifs.run_dirs import NORMALIZATION
 from unifs.train.distributed import World, barrier
 
@@ -35,6 +36,7 @@ class TrainingData:
             self.loader.normalizer.save(run_dir / NORMALIZATION)
         self.part = slice(world.rank * per, (world.rank + 1) * per)
         self.text_ids = tokenize(self.loader.dataset.instructions)  # (tasks, L): row t for a trajectory of task t
+        refuse_instructions_tokenised_alike(self.loader.dataset.instructions, self.text_ids, spec)
         self.device = world.device
         self.global_batch_size = spec.train.trajectories_per_batch * spec.data.samples_per_traj
 
@@ -51,3 +53,13 @@ class TrainingData:
 
     def load_state_dict(self, state: dict) -> None:
         self.loader.load_state_dict(state)
+
+
+def refuse_instructions_tokenised_alike(instructions: list[str], text_ids: torch.Tensor, spec: Spec) -> None:
+    """Tasks whose instructions truncate to the same tokens could only be told apart by the scene."""
+    alike = tokenised_alike(instructions, text_ids)
+    if alike:
+        a, b = alike[0]
+        raise SpecError(f"the instructions {a!r} and {b!r} are the same after tokenising to "
+                        f"model.llm.max_text_tokens={spec.model.llm.max_text_tokens} tokens: the policy could not tell "
+                        "their tasks apart; give it more tokens", "model.llm.max_text_tokens")
