@@ -228,6 +228,17 @@ def test_training_processes_must_split_the_batch():
         load_spec(UNIFS, ["train.processes=0"])
 
 
+def test_a_run_saved_before_a_key_was_renamed_still_loads(tmp_path):
+    saved = yaml.safe_load(dump_spec(load_spec(UNIFS, ["train.processes=2", "train.trajectories_per_batch=4"])))
+    saved["train"]["gpus"] = saved["train"].pop("processes")
+    (tmp_path / "run").mkdir()
+    (tmp_path / "run" / "config.yaml").write_text(yaml.safe_dump(saved))
+    assert load_spec(tmp_path / "run").train.processes == 2  # what train.gpus was called
+    (tmp_path / "exp.yaml").write_text("train:\n  gpus: 2\n")
+    with pytest.raises(SpecError, match="unknown key 'train.gpus'"):  # a file being written is told the key
+        load_spec(tmp_path / "exp.yaml")
+
+
 def test_early_step_weighting_is_bounded():
     with pytest.raises(SpecError, match=r"data.early_steps=-1.*need early_steps >= 0 and early_weight > 0"):
         load_spec(UNIFS, ["data.early_steps=-1"])

@@ -98,12 +98,25 @@ def reapply_switch(tree: dict, prov: Provenance, sw: Switch, path: Path) -> None
             prov.record(key, f"{sw.source} ({display(gpath)})")
 
 
+# keys renamed since runs were saved with them: a run directory's config.yaml keeps loading
+RENAMED = {("train", "gpus"): ("train", "processes")}
+
+
+def rename_saved_keys(tree: dict) -> None:
+    for (section, old), (_, new) in RENAMED.items():
+        part = tree.get(section)
+        if isinstance(part, dict) and old in part:
+            part.setdefault(new, part.pop(old))
+
+
 def load_with_provenance(arg: str | os.PathLike, overrides: Iterable[str] = ()) -> tuple[Spec, Provenance, Path]:
     """Compose a spec file, then apply the overrides left to right (the last one wins)."""
     path = resolve_spec_path(arg)
     items = parse_overrides(list(overrides), available_groups(path.parent))
     last_switch = {item.group: item for item in items if isinstance(item, Switch)}  # the last choice of a group
     tree, prov = compose(path, {g: sw.choice for g, sw in last_switch.items()})
+    if path.name == "config.yaml":
+        rename_saved_keys(tree)
     for item in items:
         if isinstance(item, Override):
             apply_override(tree, prov, item)
