@@ -239,6 +239,15 @@ def test_a_run_saved_before_a_key_was_renamed_still_loads(tmp_path):
         load_spec(tmp_path / "exp.yaml")
 
 
+def test_mls_weight_needs_mls_and_a_positive_weight():
+    assert load_spec(UNIFS, ["components.mls_weight=0.1"]).components.mls_weight == 0.1
+    assert training_hash(load_spec(UNIFS, ["components.mls_weight=1.0"])) == training_hash(load_spec(UNIFS))
+    with pytest.raises(SpecError, match=r"components.mls_weight=0.0: must be > 0.*set components.mls=false"):
+        load_spec(UNIFS, ["components.mls_weight=0"])
+    with pytest.raises(SpecError, match=r"components.mls_weight=0.5: .*needs components.mls"):
+        load_spec(UNIFS, ["components.mls=false", "components.mls_weight=0.5"])
+
+
 def test_early_step_weighting_is_bounded():
     with pytest.raises(SpecError, match=r"data.early_steps=-1.*need early_steps >= 0 and early_weight > 0"):
         load_spec(UNIFS, ["data.early_steps=-1"])

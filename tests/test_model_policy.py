@@ -176,6 +176,20 @@ def test_mls_averages_group_losses_and_off_takes_the_last():
         torch.testing.assert_close(levels["level_4"], manual[-1])
 
 
+def test_mls_weight_weighs_each_earlier_group_against_the_last():
+    policy = micro_policy(mls=True)
+    obs = temporal_batch(policy, b=2, k=4)
+    target = torch.randn(2, 4, 8, 7)
+    _, levels = policy.loss(obs, target)
+    per_level = torch.stack(list(levels.values()))
+    policy.mls_weight = 0.25
+    loss, _ = policy.loss(obs, target)
+    torch.testing.assert_close(loss, (0.25 * per_level[:-1].sum() + per_level[-1]) / (0.25 * 4 + 1))
+    spec = micro_spec()
+    spec.components.mls_weight = 0.25
+    assert build_policy(spec).mls_weight == 0.25
+
+
 def test_training_gradients_reach_every_part():
     policy = micro_policy()
     policy.train()

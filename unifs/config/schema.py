@@ -29,6 +29,8 @@ class ComponentsConfig:
     fsa: bool = knob(True, "fast-to-slow architecture: cache slow groups; off = every interval 1, no FFR")
     lvi: bool = knob(True, "latent vector inversion: deepest latents feed the first expert blocks")
     mls: bool = knob(True, "multi-level supervision: loss on every expert group, averaged")
+    mls_weight: float = knob(1.0, "MLS: weight of each earlier expert group's loss against the last group's (1 = the "
+                             "mean over groups; beyond the paper)", neutral=1.0)
 
 
 @dataclass
@@ -218,6 +220,9 @@ class Spec:
                             "need early_steps >= 0 and early_weight > 0", "data.early_steps")
         if not 0 <= self.data.shift_pixels < self.task.camera_size // 2:
             raise SpecError(f"data.shift_pixels={self.data.shift_pixels}: must be in [0, task.camera_size / 2)", "data.shift_pixels")
+        if self.components.mls_weight != 1.0 and not (self.components.mls and self.components.mls_weight > 0):
+            raise SpecError(f"components.mls_weight={self.components.mls_weight}: must be > 0, and needs components.mls "
+                            "(0 would be MLS off: set components.mls=false)", "components.mls_weight")
         if not 0.0 <= self.train.ema_decay < 1.0:
             raise SpecError(f"train.ema_decay={self.train.ema_decay}: must be in [0, 1)", "train.ema_decay")
         if self.eval.exec_horizon > self.model.chunk_size:

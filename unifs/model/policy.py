@@ -43,9 +43,9 @@ class Unit:
 
 
 class UniFSPolicy(nn.Module):
-    def __init__(self, cfg: ModelConfig, lvi: bool, mls: bool, intervals: list[int]):
+    def __init__(self, cfg: ModelConfig, lvi: bool, mls: bool, intervals: list[int], mls_weight: float = 1.0):
         super().__init__()
-        self.cfg, self.mls = cfg, mls
+        self.cfg, self.mls, self.mls_weight = cfg, mls, mls_weight
         self.schedule = Schedule(cfg, lvi)
         self.intervals = self.schedule.check(intervals, "training intervals")
         self.tokenizer = build_tokenizer(cfg.llm.pretrained_dir, cfg.llm.max_text_tokens)
@@ -162,12 +162,18 @@ class UniFSPolicy(nn.Module):
 
     def loss(self, obs: Observation, target_chunks: torch.Tensor, intervals: list[int] | None = None,
              sparse: bool = True) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
-        """L1 on normalised actions (B, K', T, D); MLS: mean over expert groups, else the last group."""
+        """L1 on normalised actions (B, K', T, D); MLS: mean over expert groups (each earlier group
+        weighted `mls_weight` against the last), else the last group."""
         chunks = self.forward_train(obs, intervals, sparse)
         levels = {f"level_{i}": F.l1_loss(c, target_chunks) for i, c in enumerate(chunks)}
-        losses = list(levels.values())
-        total = torch.stack(losses).mean() if self.mls else losses[-1]
-        return total, levels
+        losses = torch.stack(list(levels.values()))
+        if not self.mls:
+            return losses[-1], levels
+        if self.mls_weight == 1.0:
+            return losses.mean(), levels
+        weights = torch.full_like(losses, self.mls_weight)
+        weights[-1] = 1.0
+        return (weights * losses).sum() / weights.sum(), levels
 
     @property
     def device(self) -> torch.device:
@@ -218,4 +224,4 @@ def pool_grid(tokens: torch.Tensor, cams: int, factor: int) -> torch.Tensor:
 def build_policy(spec) -> UniFSPolicy:
     """The policy of a resolved Spec: spec.model, spec.components, spec.training_intervals()."""
     c = spec.components
-    return UniFSPolicy(spec.model, lvi=c.lvi, mls=c.mls, intervals=spec.training_intervals())
+    return UniFSPolicy(spec.model, lvi=c.lvi, mls=c.mls, intervals=spec.training_intervals(), mls_weight=c.mls_weight)
