@@ -103,10 +103,15 @@ RENAMED = {("train", "gpus"): ("train", "processes")}
 
 
 def rename_saved_keys(tree: dict) -> None:
-    for (section, old), (_, new) in RENAMED.items():
-        part = tree.get(section)
+    for (old_section, old), (new_section, new) in RENAMED.items():
+        part = tree.get(old_section)
         if isinstance(part, dict) and old in part:
-            part.setdefault(new, part.pop(old))
+            tree.setdefault(new_section, {}).setdefault(new, part.pop(old))
+
+
+def is_saved_run(path: Path) -> bool:
+    """The spec is a run directory's config.yaml (resolve_spec_path), not an experiment file."""
+    return path.name == "config.yaml"
 
 
 def load_with_provenance(arg: str | os.PathLike, overrides: Iterable[str] = ()) -> tuple[Spec, Provenance, Path]:
@@ -115,7 +120,7 @@ def load_with_provenance(arg: str | os.PathLike, overrides: Iterable[str] = ()) 
     items = parse_overrides(list(overrides), available_groups(path.parent))
     last_switch = {item.group: item for item in items if isinstance(item, Switch)}  # the last choice of a group
     tree, prov = compose(path, {g: sw.choice for g, sw in last_switch.items()})
-    if path.name == "config.yaml":
+    if is_saved_run(path):
         rename_saved_keys(tree)
     for item in items:
         if isinstance(item, Override):
@@ -131,8 +136,8 @@ def load_with_provenance(arg: str | os.PathLike, overrides: Iterable[str] = ()) 
         where = prov.source_of(tuple(err.key.split("."))) if err.key else display(path)
         raise SpecError(f"{where}: {err}", err.key) from None
     if not spec.run.name:
-        spec.run.name = path.parent.name if path.name == "config.yaml" else path.stem
-    if path.name == "config.yaml" and not prov.source_of(("run", "dir")).startswith("override "):
+        spec.run.name = path.parent.name if is_saved_run(path) else path.stem
+    if is_saved_run(path) and not prov.source_of(("run", "dir")).startswith("override "):
         spec.run.dir = str(path.parent)  # a run directory is where it lies now, even if it was moved
     return spec, prov, path
 

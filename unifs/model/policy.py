@@ -169,7 +169,7 @@ class UniFSPolicy(nn.Module):
         losses = torch.stack(list(levels.values()))
         if not self.mls:
             return losses[-1], levels
-        if self.mls_weight == 1.0:
+        if self.mls_weight == 1.0:  # the mean itself: runs trained before the weight existed reproduce bitwise
             return losses.mean(), levels
         weights = torch.full_like(losses, self.mls_weight)
         weights[-1] = 1.0
