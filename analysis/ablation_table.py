@@ -35,6 +35,7 @@ class Column:
 class Row:
     label: str
     marks: tuple[bool, bool, bool]            # fsa, lvi, mls
+    mls_weight: float                         # components.mls_weight (1: the paper's mean over groups)
     success: dict[str, Estimate | None]       # column key -> success % over seeds
     avg_success: Estimate | None              # per seed: mean over its tasks (a suite by its mean)
     avg_latency: Estimate | None              # per seed: mean of latency_mean_ms over its tasks
@@ -77,11 +78,12 @@ def cell(results: list[Result], col: Column) -> Estimate | None:
 
 
 def build_row(label: str, results: list[Result], columns: list[Column], path: Path) -> Row:
-    marks = {(r.fsa, r.lvi, r.mls) for r in results}
-    if len(marks) != 1:
-        raise InputError(f"{path}: row {label!r} has entries with different fsa/lvi/mls settings")
+    settings = {(r.fsa, r.lvi, r.mls, r.mls_weight) for r in results}
+    if len(settings) != 1:
+        raise InputError(f"{path}: row {label!r} has entries with different fsa/lvi/mls/mls_weight settings")
+    *marks, mls_weight = settings.pop()
     success = {col.key: cell(results, col) for col in columns}
-    return Row(label, marks.pop(), success, seed_means(results, lambda r: 100 * r.task_success),
+    return Row(label, tuple(marks), mls_weight, success, seed_means(results, lambda r: 100 * r.task_success),
                seed_means(results, lambda r: r.latency_mean_ms))
 
 
@@ -154,11 +156,18 @@ def caption(table: Table, pm: str) -> str:
     else:
         tail = (f"Mean{pm}standard error over {len(table.seeds)} training seeds ({', '.join(table.seeds)}) "
                 f"where a cell has several; {eps} evaluation episodes per seed in each cell.")
-    return f"{head} {tail} Best per column in bold."
+    weighted = (" An MLS mark with a number: each earlier expert group's loss weighted by it against the last "
+                "group's (the paper's mean: 1)." if any(weight_text(r) for r in table.rows) else "")
+    return f"{head} {tail}{weighted} Best per column in bold."
 
 
 def task_name(task: str) -> str:
     return TASK_NAMES.get(task, task)
+
+
+def weight_text(row: Row) -> str:
+    """' (0.1)' beside the MLS mark of a row that weights MLS down; nothing for the paper's mean."""
+    return f" ({row.mls_weight:g})" if row.marks[2] and row.mls_weight != 1.0 else ""
 
 
 def markdown(table: Table) -> str:
@@ -169,6 +178,7 @@ def markdown(table: Table) -> str:
     numbers = cell_texts(table, " ± ", lambda s: f"**{s}**")
     for row, nums in zip(table.rows, numbers):
         marks = ["✓" if m else "–" for m in row.marks]
+        marks[2] += weight_text(row)
         lines.append("| " + " | ".join([row.label, *marks, *nums]) + " |")
     return "\n".join(lines) + "\n\nTable: " + caption(table, " ± ") + "\n"
 
@@ -188,6 +198,7 @@ def latex(table: Table) -> str:
     body = []
     for row, nums in zip(table.rows, numbers):
         marks = [r"$\checkmark$" if m else r"$\times$" for m in row.marks]
+        marks[2] += weight_text(row)
         body.append(" & ".join(marks + nums) + rf" \\ % {tex_escape(row.label)}")
     head = " & ".join([r"\textbf{FSA}", r"\textbf{LVI}", r"\textbf{MLS}"]
                       + [tex_escape(c.header) for c in table.columns] + ["Avg.", "Avg."]) + r" \\"

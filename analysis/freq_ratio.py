@@ -56,7 +56,8 @@ def points(results: list[Result]) -> list[Point]:
 
 
 def components(r: Result) -> str:
-    return " ".join(f"{name}={'on' if on else 'off'}" for name, on in (("fsa", r.fsa), ("lvi", r.lvi), ("mls", r.mls)))
+    marks = " ".join(f"{name}={'on' if on else 'off'}" for name, on in (("fsa", r.fsa), ("lvi", r.lvi), ("mls", r.mls)))
+    return marks + (f" mls_weight={r.mls_weight:g}" if r.mls and r.mls_weight != 1.0 else "")
 
 
 def ticks(ratios: Sequence[int]) -> list[int]:

@@ -165,12 +165,13 @@ def display_name(d: Path, meta: dict) -> str:
         return label
     on = [k.upper() for k in ("fsa", "lvi", "mls") if comps.get(k)]
     row = "UniFS" if len(on) == 3 else ("baseline" if not on else "+" + "+".join(on))
-    return f"{row} ({label})"
+    weight = comps.get("mls_weight", 1.0)
+    return f"{row}, MLS weight {weight:g} ({label})" if comps.get("mls") and weight != 1.0 else f"{row} ({label})"
 
 
 def component_count(meta: dict) -> int:
     comps = meta.get("components")
-    return sum(bool(v) for v in comps.values()) if isinstance(comps, dict) else 0
+    return sum(bool(comps.get(k)) for k in ("fsa", "lvi", "mls")) if isinstance(comps, dict) else 0
 
 
 @dataclass
@@ -263,6 +264,7 @@ class Result:
     refresh: str = ""  # fixed | drift | random; "" in files from before eval.refresh
     flops_per_step: float | None = None  # mean FLOPs of the groups that ran (None in older files)
     drift_share: float | None = None  # share of slow-group refreshes that drift triggered
+    mls_weight: float = 1.0  # components.mls_weight; 1 (the paper's mean) in files from before the knob
 
     @property
     def task_success(self) -> float:
@@ -308,7 +310,8 @@ def load_results(sweep_dir: Path) -> list[Result]:
                        located(r["eval_dir"], sweep_dir), r["label"], _optional(r.get("mean_task_success_rate")),
                        {k[len(PER_TASK_PREFIX):]: float(v) for k, v in r.items()
                         if k and k.startswith(PER_TASK_PREFIX) and v and v.strip()},
-                       (r.get("refresh") or "").strip(), _optional(r.get("flops_per_step")), _optional(r.get("drift_share")))
+                       (r.get("refresh") or "").strip(), _optional(r.get("flops_per_step")), _optional(r.get("drift_share")),
+                       _optional(r.get("mls_weight")) or 1.0)
                 for r in rows]
     except ValueError as e:
         raise InputError(f"{path}: {e}; rewrite it with {producer}") from e

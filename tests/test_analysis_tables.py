@@ -111,6 +111,26 @@ def test_ablation_single_seed_plain_values(tmp_path: Path) -> None:
     assert "Training seed 0; 10 evaluation episodes per cell." in md[-1]
 
 
+def test_ablation_marks_a_row_that_weights_mls_down(tmp_path: Path) -> None:
+    """results.csv with the mls_weight column (written since components.mls_weight): a weighted row's MLS mark
+    carries its weight, the paper's mean (1) and a file without the column keep the plain mark."""
+    weighted = dict(result("UniFS", "lift", 0, 0.9, 20.0), row="UniFS w0.1", label="w", mls_weight=0.1)
+    rows = [dict(result("UniFS", "lift", 0, 0.7, 20.0), mls_weight=1.0), weighted]
+    sweep = tmp_path / "weighted"
+    sweep.mkdir()
+    columns = [*REQUIRED_COLUMNS, "mls_weight"]
+    (sweep / "results.csv").write_text("\n".join([",".join(columns)] + [",".join(str(r[c]) for c in columns)
+                                                                        for r in rows]) + "\n")
+    assert [r.mls_weight for r in load_results(sweep)] == [1.0, 0.1]
+    assert ablation_table.main([str(sweep)]) == 0
+    md = (sweep / "analysis" / "ablation.md").read_text().splitlines()
+    assert md[2].startswith("| UniFS | ✓ | ✓ | ✓ | 70.0 |") and md[3].startswith("| UniFS w0.1 | ✓ | ✓ | ✓ (0.1) | **90.0** |")
+    assert "weighted by it against the last group's (the paper's mean: 1)" in md[-1]
+    assert r"$\checkmark$ (0.1) & \textbf{90.0}" in (sweep / "analysis" / "ablation.tex").read_text()
+    plain = write_results(tmp_path / "old", [result("UniFS", "lift", 0, 0.7, 20.0)])
+    assert load_results(plain)[0].mls_weight == 1.0
+
+
 def test_ablation_gives_a_suite_one_column_per_task_and_its_mean(tmp_path: Path) -> None:
     """Lift (one task) beside lift_colors (a suite, as unifs.sweep.results writes it: its mean and a
     column per task): the suite counts once in the average, by its mean (the paper's Table 1)."""

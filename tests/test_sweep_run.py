@@ -105,3 +105,32 @@ def test_dry_run_prints_the_plan_and_runs_nothing(demos, tmp_path):
     proc = run(sweep_cmd(sweep, tmp_path) + ["--dry-run"], timeout=120)
     assert proc.returncode == 0 and "2 to train, 2 to evaluate" in proc.stdout
     assert not (tmp_path / "runs").exists()
+
+
+def test_results_carry_the_mls_weight_and_read_old_evaluations_as_the_mean(tmp_path: Path) -> None:
+    """results.csv's mls_weight column from eval.json's components; an eval.json from before the knob
+    (no mls_weight) trained the paper's mean, 1."""
+    import json
+
+    from unifs.config import training_hash
+    from unifs.sweep.expand import Row
+    from unifs.sweep.plan import Planned
+    from unifs.sweep.results import write_results
+
+    planned = []
+    for label, components in (("w", {"fsa": True, "lvi": True, "mls": True, "mls_weight": 0.1}),
+                              ("old", {"fsa": True, "lvi": True, "mls": True})):
+        spec = load_spec(ROOT / "experiments/unifs_mls_w01.yaml")
+        out = tmp_path / label / "eval"
+        out.mkdir(parents=True)
+        (out / "eval.json").write_text(json.dumps({
+            "task": "lift", "components": components, "schedule": {"name": "ratio_16x", "intervals": [1, 2, 4, 8, 16]},
+            "exec_horizon": 4, "episodes": 2, "per_episode": [{"success": True}, {"success": False}], "success_rate": 0.5,
+            "latency_ms": dict.fromkeys(("mean", "min", "max", "p50", "p95"), 10.0), "theoretical_speedup": 2.46,
+            "weights": {}}))
+        planned.append(Planned(Row(label, {"row": label}, ()), spec, training_hash(spec), tmp_path / label, out))
+    rows = write_results(tmp_path, planned)
+    assert [r["mls_weight"] for r in rows] == [0.1, 1.0]
+    with open(tmp_path / "results.csv") as f:
+        assert [r["mls_weight"] for r in csv.DictReader(f)] == ["0.1", "1.0"]
+    assert [r.mls_weight for r in load_results(tmp_path)] == [0.1, 1.0]

@@ -217,6 +217,7 @@ def test_evaluation_writes_every_field_and_repeats_exactly_in_two_workers(demos,
     report = json.loads((first / "eval.json").read_text())
     assert EVAL_KEYS <= set(report) and report["episodes"] == 3
     assert report["schedule"] == {"name": "ratio_4x", "intervals": [1, 1, 1, 2, 4]}
+    assert report["components"] == {"fsa": True, "lvi": True, "mls": True, "mls_weight": 1.0}
     assert set(report["versions"]) == {"torch", "robosuite", "mujoco"}
     assert {"mean", "min", "max", "p50", "p95", "by_pattern"} <= set(report["latency_ms"])
     assert report["latency_ms"]["count"] == sum(e["prediction_steps"] for e in report["per_episode"]) == 9

@@ -147,7 +147,8 @@ def evaluate(spec: Spec, run_dir: Path) -> Path:
         "weights": weights, "untrained": spec.eval.untrained, "capture": spec.eval.capture,
         "eval_seconds": round(seconds, 1), "workers": spec.eval.workers,
         "exec_horizon": spec.eval.exec_horizon, "seed": spec.eval.seed, "max_steps": protocol.max_steps(spec.eval.max_steps),
-        "components": {"fsa": spec.components.fsa, "lvi": spec.components.lvi, "mls": spec.components.mls},
+        "components": {"fsa": spec.components.fsa, "lvi": spec.components.lvi, "mls": spec.components.mls,
+                       "mls_weight": spec.components.mls_weight},
         **origin, "refresh": refresh, "protocol": protocol.summary(),
         "delay": delay_summary(delay_of_spec(spec), [s for ep in episodes for s in ep.steps]),
     }
