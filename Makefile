@@ -7,7 +7,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 LIBERO_STAMP := $(VENV)/.installed-libero
 NAME ?= smoke
-EXP ?= unifs
+EXP ?= unifs_mls_w01
 OUT ?= gpu_bench_out
 ARGS ?=
 
@@ -41,7 +41,9 @@ $(LIBERO_STAMP): $(STAMP) scripts/link-libero-assets.py
 test: install install-libero
 	$(PY) -m pytest tests $(ARGS)
 
-# The main job on the CPU default: train experiments/$(EXP).yaml, then evaluate it.
+# The main job: train experiments/$(EXP).yaml, then evaluate it. The CPU default is UniFS with MLS's earlier
+# groups weighted 0.1 (docs/benchmarks.md, "MLS is what makes UniFS trail its baseline"); EXP=unifs is the
+# paper's MLS (the mean over groups), the ablation's UniFS row.
 run: install
 	$(PY) -m unifs.run experiments/$(EXP).yaml $(ARGS)
 

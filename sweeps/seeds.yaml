@@ -1,17 +1,20 @@
 # Three training seeds per cell, for mean +- standard error and one combined test over seeds
 # (python -m analysis.paired: per-seed McNemar, the exact stratified test over seeds, Holm).
-# Lift: all four ablation rows. Stack: the baseline, +FSA+LVI and UniFS (+FSA's collapse is clear on
-# Lift). Swap: left out until a row places its first cube in >= 50 % of episodes (docs/results.md).
-# Every cell is evaluated on the same 100 episodes (seeds 100000 - 100099), so rows are paired.
+# Lift: all four ablation rows, and UniFS with MLS weighted 0.1 (what `make run` trains,
+# experiments/unifs_mls_w01.yaml). Stack: the baseline, +FSA+LVI, UniFS and the weighted UniFS (+FSA's
+# collapse is clear on Lift). Swap: left out until a row places its first cube in >= 50 % of episodes
+# (docs/results.md). Every cell is evaluated on the same 100 episodes, so rows are paired: seeds
+# 180000 - 180099, never used before 2026-12-21 (100000 - 100099, the earlier choice, chose the weight).
 name: seeds
 base: experiments/unifs.yaml
-overrides: [eval.episodes=100, eval.seed=100000]
+overrides: [eval.episodes=100, eval.seed=180000]
 grid:
   row:
     baseline: [components.fsa=false, components.lvi=false, components.mls=false]
     +FSA: [components.fsa=true, components.lvi=false, components.mls=false]
     +FSA+LVI: [components.fsa=true, components.lvi=true, components.mls=false]
     UniFS: [components.fsa=true, components.lvi=true, components.mls=true]
+    UniFS-w0.1: [components.fsa=true, components.lvi=true, components.mls=true, components.mls_weight=0.1]
   task:
     lift: task=lift
     stack: task=stack

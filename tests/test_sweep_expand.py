@@ -114,7 +114,7 @@ def test_exclude_drops_the_combinations_that_match_an_entry(tmp_path):
 
 
 def test_shipped_sweeps_expand_and_validate(tmp_path):
-    counts = {"smoke": (2, 4), "ablation": (16, 16), "seeds": (21, 21), "freq_ratio": (1, 9), "adaptive": (1, 353),
+    counts = {"smoke": (2, 4), "ablation": (16, 16), "seeds": (27, 27), "freq_ratio": (1, 9), "adaptive": (1, 353),
               "delay": (2, 10), "adaptive_lift_colors": (1, 17)}
     for name, (n_train, n_eval) in counts.items():
         s = load_sweep(ROOT / "sweeps" / f"{name}.yaml")
@@ -182,14 +182,18 @@ def test_analysis_follows_what_the_rows_vary(monkeypatch, tmp_path):
     ran = []
     monkeypatch.setattr(sweep_main.subprocess, "run", lambda cmd, **kw: ran.append(cmd[2]) or type("P", (), {"returncode": 0})())
 
-    def row(label, fsa, ratio):
-        return {"row": label, "task": "lift", "train_seed": 0, "fsa": fsa, "lvi": fsa, "mls": fsa, "ratio": ratio}
+    def row(label, fsa, ratio, mls_weight=1.0):
+        return {"row": label, "task": "lift", "train_seed": 0, "fsa": fsa, "lvi": fsa, "mls": fsa, "ratio": ratio,
+                "mls_weight": mls_weight}
 
     sweep_main.run_analysis(tmp_path, [row(f"{r}x", "true", r) for r in (1, 2, 4)])  # freq_ratio: one training
     assert ran == ["analysis.freq_ratio", "analysis.paired"]
     ran.clear()
     sweep_main.run_analysis(tmp_path, [row("baseline", "false", 1), row("UniFS", "true", 16)])
     assert ran == ["analysis.ablation_table", "analysis.paired"]  # ratios differ too, but across methods: no curve
+    ran.clear()
+    sweep_main.run_analysis(tmp_path, [row("UniFS", "true", 16), row("UniFS-w0.1", "true", 8, mls_weight=0.1)])
+    assert ran == ["analysis.ablation_table", "analysis.paired"]  # another MLS weight is another method
     ran.clear()
     adaptive = [{**row("fixed", "true", 16), "refresh": "fixed"}, {**row("drift", "true", 16), "refresh": "drift"},
                 {**row("fixed1", "true", 1), "refresh": "fixed"}]
@@ -317,7 +321,8 @@ def test_make_passes_exp_name_and_args_on(tmp_path):
         assert proc.returncode == 0, proc.stderr
         return proc.stdout
 
-    assert "-m unifs.run experiments/unifs.yaml collect.workers=2" in dry("run", "ARGS=collect.workers=2")
+    assert "-m unifs.run experiments/unifs_mls_w01.yaml collect.workers=2" in dry("run", "ARGS=collect.workers=2")
+    assert "-m unifs.run experiments/unifs.yaml" in dry("run", "EXP=unifs")
     assert "-m unifs.run experiments/baseline.yaml" in dry("run", "EXP=baseline")
     assert "-m unifs.sweep sweeps/ablation.yaml --jobs 2" in dry("sweep", "NAME=ablation", "ARGS=--jobs 2")
     assert "-m pytest tests -k config" in dry("test", "ARGS=-k config")
