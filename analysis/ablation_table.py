@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Callable, Sequence
 
 from analysis.seed_stats import Estimate, estimate, first_seen, seed_key
-from analysis.io import InputError, Result, announce, cli, load_results, out_dir, sweep_dir_parser
+from analysis.io import InputError, Result, announce, cli, load_results, out_dir, sweep_dir_parser, weighs_mls
 from unifs.atomic import atomic_write_text
 
 TASK_NAMES = {"libero_spatial": "Spatial", "libero_object": "Object", "libero_goal": "Goal", "libero_10": "Long",
@@ -167,7 +167,7 @@ def task_name(task: str) -> str:
 
 def weight_text(row: Row) -> str:
     """' (0.1)' beside the MLS mark of a row that weights MLS down; nothing for the paper's mean."""
-    return f" ({row.mls_weight:g})" if row.marks[2] and row.mls_weight != 1.0 else ""
+    return f" ({row.mls_weight:g})" if weighs_mls(row.marks[2], row.mls_weight) else ""
 
 
 def markdown(table: Table) -> str:

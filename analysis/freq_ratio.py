@@ -17,7 +17,7 @@ import numpy as np
 from matplotlib.ticker import FixedLocator, NullLocator
 
 from analysis.seed_stats import Estimate, estimate, first_seen
-from analysis.io import InputError, Result, cli, load_results, out_dir, sweep_dir_parser
+from analysis.io import InputError, Result, cli, load_results, out_dir, sweep_dir_parser, weighs_mls
 from analysis.style import announce, plt, write_figure_and_table
 
 BASE_TICKS = [1, 2, 4, 8, 16, 24, 32, 64, 128]
@@ -57,7 +57,7 @@ def points(results: list[Result]) -> list[Point]:
 
 def components(r: Result) -> str:
     marks = " ".join(f"{name}={'on' if on else 'off'}" for name, on in (("fsa", r.fsa), ("lvi", r.lvi), ("mls", r.mls)))
-    return marks + (f" mls_weight={r.mls_weight:g}" if r.mls and r.mls_weight != 1.0 else "")
+    return marks + (f" mls_weight={r.mls_weight:g}" if weighs_mls(r.mls, r.mls_weight) else "")
 
 
 def ticks(ratios: Sequence[int]) -> list[int]:

@@ -157,6 +157,11 @@ def eval_meta(d: Path) -> dict:
     return load_json(d / "eval.json", evaluate_cmd(d)) if (d / "eval.json").is_file() else {}
 
 
+def weighs_mls(mls: bool, mls_weight: float) -> bool:
+    """Whether a row's MLS departs from the paper's mean over groups (components.mls_weight, neutral at 1)."""
+    return bool(mls) and mls_weight != 1.0
+
+
 def display_name(d: Path, meta: dict) -> str:
     """'UniFS', 'baseline', '+FSA+LVI' ... from eval.json components, else the directory's label."""
     comps = meta.get("components")
@@ -166,7 +171,7 @@ def display_name(d: Path, meta: dict) -> str:
     on = [k.upper() for k in ("fsa", "lvi", "mls") if comps.get(k)]
     row = "UniFS" if len(on) == 3 else ("baseline" if not on else "+" + "+".join(on))
     weight = comps.get("mls_weight", 1.0)
-    return f"{row}, MLS weight {weight:g} ({label})" if comps.get("mls") and weight != 1.0 else f"{row} ({label})"
+    return f"{row}, MLS weight {weight:g} ({label})" if weighs_mls(comps.get("mls"), weight) else f"{row} ({label})"
 
 
 def component_count(meta: dict) -> int:

@@ -117,10 +117,10 @@ def test_results_carry_the_mls_weight_and_read_old_evaluations_as_the_mean(tmp_p
     from unifs.sweep.plan import Planned
     from unifs.sweep.results import write_results
 
+    spec = load_spec(ROOT / "experiments/unifs_mls_w01.yaml")
     planned = []
     for label, components in (("w", {"fsa": True, "lvi": True, "mls": True, "mls_weight": 0.1}),
                               ("old", {"fsa": True, "lvi": True, "mls": True})):
-        spec = load_spec(ROOT / "experiments/unifs_mls_w01.yaml")
         out = tmp_path / label / "eval"
         out.mkdir(parents=True)
         (out / "eval.json").write_text(json.dumps({
