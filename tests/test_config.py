@@ -264,6 +264,13 @@ def test_interval1_steps_set_the_first_training_intervals_to_one_and_are_bounded
         load_spec(UNIFS, ["train.interval1_steps=9000"])
 
 
+def test_ffr_phase_is_a_choice_left_out_of_the_hash_at_zero():
+    assert training_hash(load_spec(UNIFS, ["train.ffr_phase=zero"])) == training_hash(load_spec(UNIFS))
+    assert training_hash(load_spec(UNIFS, ["train.ffr_phase=sampled"])) != training_hash(load_spec(UNIFS))
+    with pytest.raises(SpecError, match=r"train.ffr_phase='random': expected one of zero, sampled"):
+        load_spec(UNIFS, ["train.ffr_phase=random"])
+
+
 def test_bad_files_and_choices(exp):
     with pytest.raises(SpecError, match=r"nope\.yaml: no such spec file"):
         load_spec(exp / "nope.yaml")

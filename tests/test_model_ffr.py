@@ -51,3 +51,22 @@ def test_gradients_reach_block_starts_only():
 def test_bad_interval_is_refused():
     with pytest.raises(ValueError):
         ffr_index(4, 0)
+    with pytest.raises(ValueError):
+        ffr_index(4, 2, phase=-1)
+
+
+def test_a_phase_starts_the_batch_inside_a_block():
+    """Phase 3 at interval 4: the blocks of a window that began 3 steps after a refresh, the first
+    one cut to its last position (computed fresh), then every 4th position."""
+    assert ffr_index(10, 4, phase=3).tolist() == [0, 1, 1, 1, 1, 5, 5, 5, 5, 9]
+    assert ffr_index(10, 4, phase=4).tolist() == ffr_index(10, 4).tolist()  # a whole block: no phase
+    h = torch.randn(10, 2, requires_grad=True)
+    ffr(h, 4, dim=0, phase=3).sum().backward()
+    assert h.grad[:, 0].tolist() == [1, 4, 0, 0, 0, 4, 0, 0, 0, 1]
+
+
+@pytest.mark.parametrize("phase", [1, 5, 15])
+def test_one_phase_keeps_the_groups_nested(phase):
+    """Every block start of a slower group is a block start of each faster one."""
+    starts = [set(ffr_index(40, n, phase=phase).tolist()) for n in (1, 2, 4, 8, 16)]
+    assert all(slow <= fast for fast, slow in zip(starts, starts[1:]))

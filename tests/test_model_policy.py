@@ -7,6 +7,7 @@ import torch
 from model_helpers import micro_policy, micro_spec, single_thread, temporal_batch  # noqa: F401
 from unifs.errors import SpecError
 from unifs.model import InferenceEngine, Observation, build_policy
+from unifs.model.refresh import Refresh, StepRecord
 
 pytestmark = pytest.mark.usefixtures("single_thread")
 VARIANTS = {"unifs": dict(fsa=True, lvi=True, mls=True), "fsa": dict(fsa=True, lvi=False, mls=False),
@@ -50,6 +51,53 @@ def test_engine_equals_ffr_at_128x_past_the_slowest_groups_second_refresh():
     with torch.no_grad():  # the held groups matter: refreshing every step gives other actions
         plain = policy.forward_train(obs, [1] * 5)[-1][0]
     assert (plain[120:] - chunks[120:]).abs().max() > 1e-4
+
+
+class PhasedRefresh(Refresh):
+    """Group g runs at step 0 and wherever (t + phase) % n_g == 0: a fixed schedule whose step
+    counter began `phase` steps into its blocks, every group computed fresh at the first step."""
+
+    def __init__(self, policy, intervals: list[int], phase: int):
+        self.phase = phase
+        super().__init__(policy, intervals)
+
+    def begin(self, t: int) -> list[int]:
+        ran = [g for g, n in enumerate(self.intervals) if t == 0 or (t + self.phase) % n == 0]
+        self.record = StepRecord(groups_ran=ran, why=["schedule"] * len(ran))
+        return ran
+
+
+@pytest.mark.parametrize("phase", [3, 11])
+def test_engine_equals_ffr_training_forward_with_a_phase(phase):
+    """train.ffr_phase=sampled trains what cached inference computes when the refreshes fall
+    `phase` steps into the window: the engine with that schedule gives the same chunks."""
+    policy = micro_policy()
+    obs = temporal_batch(policy, k=34)
+    with torch.no_grad():
+        chunks = policy.forward_train(obs, phase=phase)[-1][0]
+        unphased = policy.forward_train(obs)[-1][0]
+    engine = InferenceEngine(policy, policy.intervals, refresh=PhasedRefresh(policy, policy.intervals, phase))
+    stepped = step_through(engine, obs)
+    torch.testing.assert_close(stepped, chunks, rtol=0, atol=1e-5)
+    assert [t for t, h in enumerate(engine.history) if 4 in h["groups_ran"]] == [0, 16 - phase, 32 - phase]
+    assert (unphased - chunks).abs().max() > 1e-4  # the phase moves the blocks
+
+
+@pytest.mark.parametrize("variant", list(VARIANTS))
+def test_sparse_ffr_gives_dense_ffr_values_and_gradients_with_a_phase(variant):
+    policy = micro_policy(**VARIANTS[variant])
+    obs, target = temporal_batch(policy, b=2, k=12), torch.randn(2, 12, 8, 7)
+    losses, grads = [], []
+    for sparse in (False, True):
+        policy.zero_grad()
+        loss, _ = policy.loss(obs, target, sparse=sparse, phase=5)
+        loss.backward()
+        losses.append(loss.detach())
+        grads.append({n: p.grad.clone() for n, p in policy.named_parameters() if p.grad is not None})
+    torch.testing.assert_close(losses[1], losses[0], rtol=0, atol=1e-6)
+    assert grads[0].keys() == grads[1].keys()
+    for name in grads[0]:
+        torch.testing.assert_close(grads[1][name], grads[0][name], rtol=1e-4, atol=1e-6, msg=name)
 
 
 @pytest.mark.parametrize("variant", list(VARIANTS))

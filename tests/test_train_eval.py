@@ -107,6 +107,22 @@ def test_interval1_steps_train_every_group_at_every_position_first(demos, tmp_pa
     assert any(not torch.equal(v, weights(ffr)[k]) for k, v in weights(mixed).items())
 
 
+def test_sampled_ffr_phases_train_other_steps_than_phase_zero(demos, tmp_path):
+    """train.ffr_phase=sampled: the steps before the first non-zero phase are the paper's steps bit
+    for bit (phase 0 is FFR as written); the step with a phase is another step."""
+    from unifs.train.loop import ffr_phase
+
+    steps = ["train.steps=3", "train.checkpoint_every=100", "train.ema_decay=0"]
+    zero = train_run(spec_for(demos, tmp_path / "zero", *steps))
+    sampled_spec = spec_for(demos, tmp_path / "sampled", *steps, "train.ffr_phase=sampled")
+    phases = [ffr_phase(sampled_spec, s, sampled_spec.training_intervals(s)) for s in range(3)]
+    assert any(phases)
+    sampled = train_run(sampled_spec)
+    losses = [[row["loss"] for row in log_rows(run)] for run in (zero, sampled)]
+    first = phases.index(next(p for p in phases if p))
+    assert losses[1][:first] == losses[0][:first] and losses[1][first] != losses[0][first]
+
+
 def test_snapshots_hold_the_ema_weights_and_evaluate_by_name(demos, tmp_path):
     t0 = time.perf_counter()
     run_dir = train_run(spec_for(demos, tmp_path / "snap", "train.steps=4", "train.snapshot_every=2", "train.ema_decay=0.5"))

@@ -10,6 +10,7 @@ from unifs.config.schema import TrainConfig
 from unifs.device import pick_device
 from unifs.errors import SpecError
 from unifs.train.log import TrainLog
+from unifs.train.loop import ffr_phase
 from unifs.train.lr import lr_factor
 
 
@@ -48,3 +49,17 @@ def test_one_device_choice_for_every_command():
         with pytest.raises(SpecError, match="train.device=cuda but no CUDA device is available") as err:
             pick_device("cuda")
         assert err.value.key == "train.device"
+
+
+def test_ffr_phase_is_zero_by_default_and_a_function_of_seed_and_step():
+    class Spec:  # only the two fields ffr_phase reads
+        def __init__(self, mode: str, seed: int = 0):
+            self.train = TrainConfig(ffr_phase=mode, seed=seed)
+
+    intervals = [1, 2, 4, 8, 16]
+    assert {ffr_phase(Spec("zero"), s, intervals) for s in range(200)} == {0}
+    phases = [ffr_phase(Spec("sampled"), s, intervals) for s in range(400)]
+    assert set(phases) == set(range(16))  # every phase of the slowest block
+    assert phases == [ffr_phase(Spec("sampled"), s, intervals) for s in range(400)]  # a resumed run draws the same
+    assert phases != [ffr_phase(Spec("sampled", seed=1), s, intervals) for s in range(400)]
+    assert ffr_phase(Spec("sampled"), 7, [1] * 5) == 0  # nothing is cached: no blocks to shift

@@ -48,6 +48,12 @@ class TrainConfig:
         "group sees all B x K' samples), then FFR with the training intervals; 0 = FFR from the first step",
         neutral=0,
     )
+    ffr_phase: str = knob(
+        "zero", "zero: FFR blocks start at positions 0, n, 2n of each temporal batch (the paper) | sampled (beyond "
+        "the paper): each step draws one phase p in [0, slowest interval) and blocks start at 0 and where "
+        "(t + p) % n == 0, so a slow group gets gradient at more, and other, positions (unifs/model/ffr.py)",
+        neutral="zero",
+    )
     weight_decay: float = knob(0.01, "AdamW weight decay")
     grad_clip: float = knob(1.0, "max global gradient norm; 0 = off")
     ffr: str = knob(
@@ -172,7 +178,8 @@ class Spec:
         check_intervals(self.schedule.intervals, "schedule.intervals", self.model.num_groups())
         if self.eval.intervals:
             check_intervals(self.eval.intervals, "eval.intervals", self.model.num_groups())
-        choices = {"lr_schedule": ("cosine", "constant"), "ffr": ("sparse", "dense"), "device": ("auto", "cpu", "cuda")}
+        choices = {"lr_schedule": ("cosine", "constant"), "ffr": ("sparse", "dense"), "ffr_phase": ("zero", "sampled"),
+                   "device": ("auto", "cpu", "cuda")}
         for key, valid in choices.items():
             if getattr(self.train, key) not in valid:
                 raise SpecError(f"train.{key}={getattr(self.train, key)!r}: expected one of {', '.join(valid)}", f"train.{key}")

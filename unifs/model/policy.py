@@ -139,8 +139,9 @@ class UniFSPolicy(nn.Module):
         return self.tokenizer(list(texts))
 
     def forward_train(self, obs: Observation, intervals: list[int] | None = None,
-                      sparse: bool = True) -> list[torch.Tensor]:
-        """One decoded chunk (B, K', T, D) per MLS group, FFR along K' with the training intervals.
+                      sparse: bool = True, phase: int = 0) -> list[torch.Tensor]:
+        """One decoded chunk (B, K', T, D) per MLS group, FFR along K' with the training intervals
+        (and the blocks' `phase`, unifs/model/ffr.py).
 
         Dense is Algorithm 2 as written: every unit over all B*K' samples, then FFR. Sparse runs a
         unit of interval n over its block starts only (every n-th position, whose inputs are the
@@ -152,19 +153,19 @@ class UniFSPolicy(nn.Module):
         b, k = obs.leading_shape
         intervals = self.intervals if intervals is None else self.schedule.check(intervals)
         if sparse:
-            state = self.run(obs.flat(), call=lambda unit, s: run_at_block_starts(unit, s, b, k, intervals[unit.group]))
+            state = self.run(obs.flat(), call=lambda unit, s: run_at_block_starts(unit, s, b, k, intervals[unit.group], phase))
         else:
-            state = self.run(obs.flat(), after=dense_ffr(b, k, intervals))
+            state = self.run(obs.flat(), after=dense_ffr(b, k, intervals, phase))
         return [self.expert.decode(state[f"expert.{i}"]).unflatten(0, (b, k)) for i in self.schedule.mls_ends]
 
     def forward(self, obs: Observation) -> list[torch.Tensor]:
         return self.forward_train(obs)
 
     def loss(self, obs: Observation, target_chunks: torch.Tensor, intervals: list[int] | None = None,
-             sparse: bool = True) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+             sparse: bool = True, phase: int = 0) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         """L1 on normalised actions (B, K', T, D); MLS: mean over expert groups (each earlier group
         weighted `mls_weight` against the last), else the last group."""
-        chunks = self.forward_train(obs, intervals, sparse)
+        chunks = self.forward_train(obs, intervals, sparse, phase)
         levels = {f"level_{i}": F.l1_loss(c, target_chunks) for i, c in enumerate(chunks)}
         losses = torch.stack(list(levels.values()))
         if not self.mls:
@@ -180,9 +181,9 @@ class UniFSPolicy(nn.Module):
         return self.expert.chunk.device
 
 
-def dense_ffr(b: int, k: int, intervals: list[int]) -> Callable[[Unit, str, torch.Tensor], torch.Tensor]:
+def dense_ffr(b: int, k: int, intervals: list[int], phase: int = 0) -> Callable[[Unit, str, torch.Tensor], torch.Tensor]:
     """`run`'s `after` for dense FFR: replace each unit output along K' with its group's interval."""
-    # block size over which each state tensor is known to be constant along K'
+    # block size over which each state tensor is known to be constant along K' (one phase for all)
     constant = {"images": 1, "proprio": 1, "text_ids": 1}
 
     def replace(unit: Unit, key: str, h: torch.Tensor) -> torch.Tensor:
@@ -190,22 +191,32 @@ def dense_ffr(b: int, k: int, intervals: list[int]) -> Callable[[Unit, str, torc
         # a unit whose inputs are all constant over its blocks is itself: FFR would change nothing
         skip = all(constant[k] % n == 0 for k in unit.reads)
         constant[key] = n
-        return h if skip else ffr(h.unflatten(0, (b, k)), n, dim=1).flatten(0, 1)
+        return h if skip else ffr(h.unflatten(0, (b, k)), n, dim=1, phase=phase).flatten(0, 1)
 
     return replace
 
 
-def run_at_block_starts(unit: Unit, state: State, b: int, k: int, n: int) -> torch.Tensor | State:
-    """`unit` over positions 0, n, 2n, ... of each of the b sequences of length k, each result
-    copied over its block: what dense FFR computes for this unit."""
+def run_at_block_starts(unit: Unit, state: State, b: int, k: int, n: int, phase: int = 0) -> torch.Tensor | State:
+    """`unit` over the block starts (0, n, 2n, ...; with a phase, `ffr_index`'s) of each of the b
+    sequences of length k, each result copied over its block: what dense FFR computes for this unit."""
     if n == 1:
         return unit.fn(state)
-    starts = {key: state[key].unflatten(0, (b, k))[:, ::n].flatten(0, 1) for key in unit.reads}
-    out = unit.fn(starts)
-    index = ffr_index(k, n, next(iter(starts.values())).device) // n
+    device = state[unit.reads[0]].device
+    block_start = ffr_index(k, n, device, phase)
+    if phase % n == 0:
+        positions, block = slice(None, None, n), block_start // n
+    else:  # a first block shorter than n: the starts are no longer every n-th position
+        positions = torch.unique(block_start)
+        block = torch.searchsorted(positions, block_start)
+
+    def starts_of(h: torch.Tensor) -> torch.Tensor:
+        h = h.unflatten(0, (b, k))
+        return (h[:, positions] if isinstance(positions, slice) else h.index_select(1, positions)).flatten(0, 1)
+
+    out = unit.fn({key: starts_of(state[key]) for key in unit.reads})
 
     def spread(h: torch.Tensor) -> torch.Tensor:
-        return h.unflatten(0, (b, -1)).index_select(1, index).flatten(0, 1)
+        return h.unflatten(0, (b, -1)).index_select(1, block).flatten(0, 1)
 
     return {key: spread(h) for key, h in out.items()} if isinstance(out, dict) else spread(out)
 

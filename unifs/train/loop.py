@@ -6,6 +6,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import torch
 from torch import nn
 from tqdm import tqdm
@@ -34,8 +35,16 @@ class LossOf(nn.Module):
         super().__init__()
         self.policy, self.sparse_ffr = policy, sparse_ffr
 
-    def forward(self, obs, targets, intervals: list[int]):
-        return self.policy.loss(obs, targets, intervals, sparse=self.sparse_ffr)
+    def forward(self, obs, targets, intervals: list[int], phase: int = 0):
+        return self.policy.loss(obs, targets, intervals, sparse=self.sparse_ffr, phase=phase)
+
+
+def ffr_phase(spec: Spec, step: int, intervals: list[int]) -> int:
+    """The FFR block phase of optimizer step `step` (train.ffr_phase): 0, or drawn from (seed, step)
+    alone, so every process draws the same one and a resumed run the same as an unbroken one."""
+    if spec.train.ffr_phase == "zero" or max(intervals) == 1:
+        return 0
+    return int(np.random.default_rng([spec.train.seed, step]).integers(max(intervals)))
 
 
 def build_optimizer(policy: nn.Module, spec: Spec) -> tuple[torch.optim.Optimizer, torch.optim.lr_scheduler.LambdaLR]:
@@ -96,7 +105,8 @@ def train_unlocked(spec: Spec, run_dir: Path, world: World) -> int:
                 if any_across(world, stop.asked):  # every process stops at the same step
                     raise KeyboardInterrupt("stop asked")
                 t0 = time.perf_counter()
-                loss, levels = train_step(module, opt, sched, data, spec.training_intervals(step), spec, world)
+                intervals = spec.training_intervals(step)
+                loss, levels = train_step(module, opt, sched, data, intervals, ffr_phase(spec, step, intervals), spec, world)
                 step += 1
                 if ema:
                     ema.update(policy, step)
@@ -127,11 +137,11 @@ def train_unlocked(spec: Spec, run_dir: Path, world: World) -> int:
     return step
 
 
-def train_step(module, opt, sched, data: "TrainingData", intervals: list[int], spec: Spec,
+def train_step(module, opt, sched, data: "TrainingData", intervals: list[int], phase: int, spec: Spec,
                world: World) -> tuple[float, dict[str, float]]:
     obs, targets = data.next_batch()
     with torch.autocast("cuda", dtype=torch.bfloat16, enabled=world.device.type == "cuda"):  # fp32 on CPU: faster there
-        loss, levels = module(obs, targets, intervals)
+        loss, levels = module(obs, targets, intervals, phase)
     # the mean over processes is non-finite wherever one process's loss is: all of them stop together
     # (a process that stopped alone would leave the others waiting in the gradient all-reduce)
     loss_value = mean_across(world, loss.detach()).item()
