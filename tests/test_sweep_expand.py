@@ -292,6 +292,17 @@ def test_dry_run_labels_jobs_by_what_they_do_and_estimates_from_measured_jobs(tm
     assert not (tmp_path / h).exists()  # a dry run writes nothing
 
 
+def test_a_training_is_timed_only_by_runs_whose_steps_cost_the_same():
+    """A 1x warm-up or sampled FFR phases run other steps; another seed runs the same ones."""
+    from unifs.config import load_spec
+    from unifs.sweep.estimate import train_shape
+
+    base = train_shape(load_spec(BASE))
+    assert train_shape(load_spec(BASE, ["train.seed=3"])) == base
+    assert train_shape(load_spec(BASE, ["train.interval1_steps=500"])) != base
+    assert train_shape(load_spec(BASE, ["train.ffr_phase=sampled"])) != base
+
+
 def test_dry_run_lists_the_demo_collections_and_says_when_nothing_is_timed(tmp_path, capsys):
     from unifs.sweep.__main__ import main
 

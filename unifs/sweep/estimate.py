@@ -26,6 +26,7 @@ def train_shape(spec: Spec) -> str:
     return json.dumps({"model": dataclasses.asdict(spec.model), "components": dataclasses.asdict(spec.components),
                        "intervals": spec.training_intervals(), "batch": spec.train.trajectories_per_batch,
                        "samples": spec.data.samples_per_traj, "ffr": spec.train.ffr, "cameras": spec.task.cameras,
+                       "interval1_steps": spec.train.interval1_steps, "ffr_phase": spec.train.ffr_phase,
                        "camera_size": spec.task.camera_size, "device": spec.train.device, "processes": spec.train.processes},
                       sort_keys=True)
 
