@@ -7,7 +7,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 LIBERO_STAMP := $(VENV)/.installed-libero
 NAME ?= smoke
-EXP ?= unifs_mls_w01
+EXP ?= unifs_mls_w01_phase
 OUT ?= gpu_bench_out
 ARGS ?=
 
@@ -42,8 +42,8 @@ test: install install-libero
 	$(PY) -m pytest tests $(ARGS)
 
 # The main job: train experiments/$(EXP).yaml, then evaluate it. The CPU default is UniFS with MLS's earlier
-# groups weighted 0.1 (docs/benchmarks.md, "MLS is what makes UniFS trail its baseline"); EXP=unifs is the
-# paper's MLS (the mean over groups), the ablation's UniFS row.
+# groups weighted 0.1 and sampled FFR phases (docs/benchmarks.md, "Sampled FFR phases"); EXP=unifs_mls_w01 is
+# it without the phases, EXP=unifs the paper's MLS (the mean over groups), the ablation's UniFS row.
 run: install
 	$(PY) -m unifs.run experiments/$(EXP).yaml $(ARGS)
 

@@ -19,7 +19,8 @@ ROOT = Path(__file__).resolve().parents[1]
 UNIFS = ROOT / "experiments" / "unifs.yaml"
 SHIPPED_HASHES = {"unifs": "184071619c4b", "baseline": "0a1b292098d3",  # experiments/<name>.yaml
                   "unifs_lift_colors": "8d41117fd61c", "baseline_lift_colors": "d518b3cc4f76",
-                  "unifs_lift_colors_film": "fb4b778ba279", "unifs_mls_w01": "0e742a530a18"}
+                  "unifs_lift_colors_film": "fb4b778ba279", "unifs_mls_w01": "0e742a530a18",
+                  "unifs_mls_w01_phase": "8148479a1848"}
 
 
 def write(path: Path, data: dict | str) -> Path:

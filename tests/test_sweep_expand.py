@@ -332,7 +332,7 @@ def test_make_passes_exp_name_and_args_on(tmp_path):
         assert proc.returncode == 0, proc.stderr
         return proc.stdout
 
-    assert "-m unifs.run experiments/unifs_mls_w01.yaml collect.workers=2" in dry("run", "ARGS=collect.workers=2")
+    assert "-m unifs.run experiments/unifs_mls_w01_phase.yaml collect.workers=2" in dry("run", "ARGS=collect.workers=2")
     assert "-m unifs.run experiments/unifs.yaml" in dry("run", "EXP=unifs")
     assert "-m unifs.run experiments/baseline.yaml" in dry("run", "EXP=baseline")
     assert "-m unifs.sweep sweeps/ablation.yaml --jobs 2" in dry("sweep", "NAME=ablation", "ARGS=--jobs 2")
