@@ -119,7 +119,7 @@ def test_sampled_ffr_phases_train_other_steps_than_phase_zero(demos, tmp_path):
     assert any(phases)
     sampled = train_run(sampled_spec)
     losses = [[row["loss"] for row in log_rows(run)] for run in (zero, sampled)]
-    first = phases.index(next(p for p in phases if p))
+    first = next(i for i, p in enumerate(phases) if p)
     assert losses[1][:first] == losses[0][:first] and losses[1][first] != losses[0][first]
 
 

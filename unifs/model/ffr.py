@@ -30,3 +30,12 @@ def ffr(h: torch.Tensor, interval: int, dim: int = 1, phase: int = 0) -> torch.T
     if interval == 1:
         return h
     return h.index_select(dim, ffr_index(h.shape[dim], interval, h.device, phase))
+
+
+def ffr_blocks(length: int, interval: int, device: torch.device | str | None = None,
+               phase: int = 0) -> tuple[torch.Tensor, torch.Tensor]:
+    """(block starts, block number of each position): the positions sparse FFR computes, and which
+    of them each of the `length` positions copies."""
+    block_start = ffr_index(length, interval, device, phase)
+    starts = torch.unique(block_start)  # sorted
+    return starts, torch.searchsorted(starts, block_start)

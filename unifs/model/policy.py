@@ -24,7 +24,7 @@ from unifs.config.model_schema import ModelConfig
 
 from .expert import ActionExpert
 from .film import InstructionFiLM
-from .ffr import ffr, ffr_index
+from .ffr import ffr, ffr_blocks
 from .inputs import Observation
 from .llm import LanguageModel
 from .schedule import Schedule
@@ -197,23 +197,12 @@ def dense_ffr(b: int, k: int, intervals: list[int], phase: int = 0) -> Callable[
 
 
 def run_at_block_starts(unit: Unit, state: State, b: int, k: int, n: int, phase: int = 0) -> torch.Tensor | State:
-    """`unit` over the block starts (0, n, 2n, ...; with a phase, `ffr_index`'s) of each of the b
+    """`unit` over the block starts (0, n, 2n, ...; with a phase, `ffr_blocks`'s) of each of the b
     sequences of length k, each result copied over its block: what dense FFR computes for this unit."""
     if n == 1:
         return unit.fn(state)
-    device = state[unit.reads[0]].device
-    block_start = ffr_index(k, n, device, phase)
-    if phase % n == 0:
-        positions, block = slice(None, None, n), block_start // n
-    else:  # a first block shorter than n: the starts are no longer every n-th position
-        positions = torch.unique(block_start)
-        block = torch.searchsorted(positions, block_start)
-
-    def starts_of(h: torch.Tensor) -> torch.Tensor:
-        h = h.unflatten(0, (b, k))
-        return (h[:, positions] if isinstance(positions, slice) else h.index_select(1, positions)).flatten(0, 1)
-
-    out = unit.fn({key: starts_of(state[key]) for key in unit.reads})
+    starts, block = ffr_blocks(k, n, state[unit.reads[0]].device, phase)
+    out = unit.fn({key: state[key].unflatten(0, (b, k)).index_select(1, starts).flatten(0, 1) for key in unit.reads})
 
     def spread(h: torch.Tensor) -> torch.Tensor:
         return h.unflatten(0, (b, -1)).index_select(1, block).flatten(0, 1)
