@@ -36,6 +36,7 @@ class Row:
     label: str
     marks: tuple[bool, bool, bool]            # fsa, lvi, mls
     mls_weight: float                         # components.mls_weight (1: the paper's mean over groups)
+    ffr_phase: str                            # train.ffr_phase (zero: the paper's block starts)
     success: dict[str, Estimate | None]       # column key -> success % over seeds
     avg_success: Estimate | None              # per seed: mean over its tasks (a suite by its mean)
     avg_latency: Estimate | None              # per seed: mean of latency_mean_ms over its tasks
@@ -78,12 +79,12 @@ def cell(results: list[Result], col: Column) -> Estimate | None:
 
 
 def build_row(label: str, results: list[Result], columns: list[Column], path: Path) -> Row:
-    settings = {(r.fsa, r.lvi, r.mls, r.mls_weight) for r in results}
+    settings = {(r.fsa, r.lvi, r.mls, r.mls_weight, r.ffr_phase) for r in results}
     if len(settings) != 1:
-        raise InputError(f"{path}: row {label!r} has entries with different fsa/lvi/mls/mls_weight settings")
-    *marks, mls_weight = settings.pop()
+        raise InputError(f"{path}: row {label!r} has entries with different fsa/lvi/mls/mls_weight/ffr_phase settings")
+    *marks, mls_weight, ffr_phase = settings.pop()
     success = {col.key: cell(results, col) for col in columns}
-    return Row(label, tuple(marks), mls_weight, success, seed_means(results, lambda r: 100 * r.task_success),
+    return Row(label, tuple(marks), mls_weight, ffr_phase, success, seed_means(results, lambda r: 100 * r.task_success),
                seed_means(results, lambda r: r.latency_mean_ms))
 
 
@@ -158,11 +159,21 @@ def caption(table: Table, pm: str) -> str:
                 f"where a cell has several; {eps} evaluation episodes per seed in each cell.")
     weighted = (" An MLS mark with a number: each earlier expert group's loss weighted by it against the last "
                 "group's (the paper's mean: 1)." if any(weight_text(r) for r in table.rows) else "")
-    return f"{head} {tail}{weighted} Best per column in bold."
+    phased = (f" {PHASED_MARK} trained with sampled FFR block phases (train.ffr_phase, beyond the paper)."
+              if any(r.ffr_phase != "zero" for r in table.rows) else "")
+    return f"{head} {tail}{weighted}{phased} Best per column in bold."
 
 
 def task_name(task: str) -> str:
     return TASK_NAMES.get(task, task)
+
+
+PHASED_MARK = "†"
+
+
+def row_name(row: Row) -> str:
+    """The row's label, marked where its training sampled FFR block phases."""
+    return row.label + (f" {PHASED_MARK}" if row.ffr_phase != "zero" else "")
 
 
 def weight_text(row: Row) -> str:
@@ -179,7 +190,7 @@ def markdown(table: Table) -> str:
     for row, nums in zip(table.rows, numbers):
         marks = ["✓" if m else "–" for m in row.marks]
         marks[2] += weight_text(row)
-        lines.append("| " + " | ".join([row.label, *marks, *nums]) + " |")
+        lines.append("| " + " | ".join([row_name(row), *marks, *nums]) + " |")
     return "\n".join(lines) + "\n\nTable: " + caption(table, " ± ") + "\n"
 
 
@@ -199,7 +210,7 @@ def latex(table: Table) -> str:
     for row, nums in zip(table.rows, numbers):
         marks = [r"$\checkmark$" if m else r"$\times$" for m in row.marks]
         marks[2] += weight_text(row)
-        body.append(" & ".join(marks + nums) + rf" \\ % {tex_escape(row.label)}")
+        body.append(" & ".join(marks + nums) + rf" \\ % {tex_escape(row_name(row))}")
     head = " & ".join([r"\textbf{FSA}", r"\textbf{LVI}", r"\textbf{MLS}"]
                       + [tex_escape(c.header) for c in table.columns] + ["Avg.", "Avg."]) + r" \\"
     cap = caption(table, r" $\pm$ ").replace("(%)", r"(\%)")

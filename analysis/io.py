@@ -270,6 +270,7 @@ class Result:
     flops_per_step: float | None = None  # mean FLOPs of the groups that ran (None in older files)
     drift_share: float | None = None  # share of slow-group refreshes that drift triggered
     mls_weight: float = 1.0  # components.mls_weight; 1 (the paper's mean) in files from before the knob
+    ffr_phase: str = "zero"  # train.ffr_phase; zero (the paper's block starts) in files from before the knob
 
     @property
     def task_success(self) -> float:
@@ -316,7 +317,8 @@ def load_results(sweep_dir: Path) -> list[Result]:
                        {k[len(PER_TASK_PREFIX):]: float(v) for k, v in r.items()
                         if k and k.startswith(PER_TASK_PREFIX) and v and v.strip()},
                        (r.get("refresh") or "").strip(), _optional(r.get("flops_per_step")), _optional(r.get("drift_share")),
-                       _optional(r.get("mls_weight")) or 1.0)
+                       _optional(r.get("mls_weight")) or 1.0,
+                       (r.get("ffr_phase") or "").strip() or "zero")
                 for r in rows]
     except ValueError as e:
         raise InputError(f"{path}: {e}; rewrite it with {producer}") from e

@@ -1,10 +1,11 @@
 # Three training seeds per cell, for mean +- standard error and one combined test over seeds
 # (python -m analysis.paired: per-seed McNemar, the exact stratified test over seeds, Holm).
-# Lift: all four ablation rows, and UniFS with MLS weighted 0.1 (what `make run` trains,
-# experiments/unifs_mls_w01.yaml). Stack: the baseline, +FSA+LVI, UniFS and the weighted UniFS (+FSA's
-# collapse is clear on Lift). Swap: left out until a row places its first cube in >= 50 % of episodes
-# (docs/results.md). Every cell is evaluated on the same 100 episodes, so rows are paired: seeds
-# 180000 - 180099, never used before 2026-12-21 (100000 - 100099, the earlier choice, chose the weight).
+# Lift: all four ablation rows, UniFS with MLS weighted 0.1 (experiments/unifs_mls_w01.yaml) and the same
+# with sampled FFR phases (what `make run` trains, experiments/unifs_mls_w01_phase.yaml). Stack: the
+# baseline, +FSA+LVI, UniFS and `make run`'s recipe (+FSA's collapse is clear on Lift). Swap: left out
+# until a row places its first cube in >= 50 % of episodes (docs/results.md). Every cell is evaluated on
+# the same 100 episodes, so rows are paired: seeds 180000 - 180099, never used before 2026-12-21
+# (100000 - 100099, the earlier choice, chose the weight).
 name: seeds
 base: experiments/unifs.yaml
 overrides: [eval.episodes=100, eval.seed=180000]
@@ -15,6 +16,8 @@ grid:
     +FSA+LVI: [components.fsa=true, components.lvi=true, components.mls=false]
     UniFS: [components.fsa=true, components.lvi=true, components.mls=true]
     UniFS-w0.1: [components.fsa=true, components.lvi=true, components.mls=true, components.mls_weight=0.1]
+    UniFS-w0.1-phase: [components.fsa=true, components.lvi=true, components.mls=true, components.mls_weight=0.1,
+                       train.ffr_phase=sampled]
   task:
     lift: task=lift
     stack: task=stack
@@ -24,3 +27,4 @@ grid:
     s2: train.seed=2
 exclude:
   - {row: +FSA, task: stack}
+  - {row: UniFS-w0.1, task: stack}

@@ -131,6 +131,30 @@ def test_ablation_marks_a_row_that_weights_mls_down(tmp_path: Path) -> None:
     assert load_results(plain)[0].mls_weight == 1.0
 
 
+def write_columns(d: Path, rows: list[dict], columns: list[str]) -> Path:
+    d.mkdir(parents=True, exist_ok=True)
+    (d / "results.csv").write_text("\n".join([",".join(columns)] + [",".join(str(r[c]) for c in columns)
+                                                                    for r in rows]) + "\n")
+    return d
+
+
+def test_ablation_marks_a_row_trained_with_sampled_ffr_phases_and_refuses_a_mixed_row(tmp_path: Path) -> None:
+    """results.csv's ffr_phase column: a sampled-phase row is marked and the caption says what the mark means;
+    a row whose seeds were trained with different phases is an error naming the file and the row."""
+    columns = [*REQUIRED_COLUMNS, "mls_weight", "ffr_phase"]
+    zero = dict(result("UniFS", "lift", 0, 0.7, 20.0), mls_weight=1.0, ffr_phase="zero")
+    phased = dict(zero, row="UniFS phases", label="p", success_rate=0.9, successes=18, ffr_phase="sampled")
+    sweep = write_columns(tmp_path / "phases", [zero, phased], columns)
+    assert ablation_table.main([str(sweep)]) == 0
+    md = (sweep / "analysis" / "ablation.md").read_text().splitlines()
+    assert md[2].startswith("| UniFS | ✓ | ✓ | ✓ | 70.0 |") and md[3].startswith("| UniFS phases † | ✓ | ✓ | ✓ | **90.0** |")
+    assert "† trained with sampled FFR block phases" in md[-1]
+    mixed = write_columns(tmp_path / "mixed", [phased, dict(phased, train_seed=1, label="p1", ffr_phase="zero")],
+                          columns)
+    with pytest.raises(InputError, match=r"results.csv: row 'UniFS phases' has entries with different .*ffr_phase"):
+        ablation_table.build_table(load_results(mixed), mixed / "results.csv")
+
+
 def test_ablation_gives_a_suite_one_column_per_task_and_its_mean(tmp_path: Path) -> None:
     """Lift (one task) beside lift_colors (a suite, as unifs.sweep.results writes it: its mean and a
     column per task): the suite counts once in the average, by its mean (the paper's Table 1)."""

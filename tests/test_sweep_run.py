@@ -107,30 +107,54 @@ def test_dry_run_prints_the_plan_and_runs_nothing(demos, tmp_path):
     assert not (tmp_path / "runs").exists()
 
 
-def test_results_carry_the_mls_weight_and_read_old_evaluations_as_the_mean(tmp_path: Path) -> None:
-    """results.csv's mls_weight column from eval.json's components; an eval.json from before the knob
-    (no mls_weight) trained the paper's mean, 1."""
+def fake_planned(tmp_path: Path, label: str, experiment: str, components: dict):
+    """A sweep row of `experiment` with an eval.json as unifs.evaluate writes it: 1 of 2 episodes solved."""
     import json
 
     from unifs.config import training_hash
     from unifs.sweep.expand import Row
     from unifs.sweep.plan import Planned
+
+    spec = load_spec(ROOT / experiment)
+    out = tmp_path / label / "eval"
+    out.mkdir(parents=True)
+    (out / "eval.json").write_text(json.dumps({
+        "task": "lift", "components": components, "schedule": {"name": "ratio_16x", "intervals": [1, 2, 4, 8, 16]},
+        "exec_horizon": 4, "episodes": 2, "per_episode": [{"success": True}, {"success": False}], "success_rate": 0.5,
+        "latency_ms": dict.fromkeys(("mean", "min", "max", "p50", "p95"), 10.0), "theoretical_speedup": 2.46,
+        "weights": {}}))
+    return Planned(Row(label, {"row": label}, ()), spec, training_hash(spec), tmp_path / label, out)
+
+
+def test_results_carry_the_mls_weight_and_read_old_evaluations_as_the_mean(tmp_path: Path) -> None:
+    """results.csv's mls_weight column from eval.json's components; an eval.json from before the knob
+    (no mls_weight) trained the paper's mean, 1."""
     from unifs.sweep.results import write_results
 
-    spec = load_spec(ROOT / "experiments/unifs_mls_w01.yaml")
-    planned = []
-    for label, components in (("w", {"fsa": True, "lvi": True, "mls": True, "mls_weight": 0.1}),
-                              ("old", {"fsa": True, "lvi": True, "mls": True})):
-        out = tmp_path / label / "eval"
-        out.mkdir(parents=True)
-        (out / "eval.json").write_text(json.dumps({
-            "task": "lift", "components": components, "schedule": {"name": "ratio_16x", "intervals": [1, 2, 4, 8, 16]},
-            "exec_horizon": 4, "episodes": 2, "per_episode": [{"success": True}, {"success": False}], "success_rate": 0.5,
-            "latency_ms": dict.fromkeys(("mean", "min", "max", "p50", "p95"), 10.0), "theoretical_speedup": 2.46,
-            "weights": {}}))
-        planned.append(Planned(Row(label, {"row": label}, ()), spec, training_hash(spec), tmp_path / label, out))
+    planned = [fake_planned(tmp_path, "w", "experiments/unifs_mls_w01.yaml",
+                            {"fsa": True, "lvi": True, "mls": True, "mls_weight": 0.1}),
+               fake_planned(tmp_path, "old", "experiments/unifs_mls_w01.yaml", {"fsa": True, "lvi": True, "mls": True})]
     rows = write_results(tmp_path, planned)
     assert [r["mls_weight"] for r in rows] == [0.1, 1.0]
     with open(tmp_path / "results.csv") as f:
         assert [r["mls_weight"] for r in csv.DictReader(f)] == ["0.1", "1.0"]
     assert [r.mls_weight for r in load_results(tmp_path)] == [0.1, 1.0]
+
+
+def test_results_carry_the_ffr_phase_of_each_row_and_read_old_files_as_zero(tmp_path: Path) -> None:
+    """results.csv's ffr_phase column from the row's resolved spec; a file without the column reads as zero."""
+    from unifs.sweep.results import write_results
+
+    components = {"fsa": True, "lvi": True, "mls": True, "mls_weight": 0.1}
+    planned = [fake_planned(tmp_path, "phase", "experiments/unifs_mls_w01_phase.yaml", components),
+               fake_planned(tmp_path, "zero", "experiments/unifs_mls_w01.yaml", components)]
+    write_results(tmp_path, planned)
+    with open(tmp_path / "results.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert [r["ffr_phase"] for r in rows] == ["sampled", "zero"]
+    assert [r.ffr_phase for r in load_results(tmp_path)] == ["sampled", "zero"]
+    with open(tmp_path / "results.csv", "w") as f:
+        writer = csv.DictWriter(f, [k for k in rows[0] if k != "ffr_phase"], extrasaction="ignore")
+        writer.writeheader()
+        writer.writerows(rows)
+    assert [r.ffr_phase for r in load_results(tmp_path)] == ["zero", "zero"]

@@ -7,7 +7,8 @@ over a suite's tasks; a single task's success rate) they give the paper's Table 
 """
 
 RESULTS_COLUMNS = (
-    "row", "label", "task", "train_seed", "fsa", "lvi", "mls", "mls_weight", "schedule", "intervals", "ratio", "exec_horizon",
+    "row", "label", "task", "train_seed", "fsa", "lvi", "mls", "mls_weight", "ffr_phase", "schedule", "intervals", "ratio",
+    "exec_horizon",
     "episodes", "successes", "success_rate", "mean_task_success_rate", "latency_mean_ms", "latency_min_ms",
     "latency_max_ms", "latency_p50_ms", "latency_p95_ms", "theoretical_speedup", "train_minutes", "eval_minutes",
     "training_hash", "eval_dir", "refresh", "flops_per_step", "drift_share", "delay", "delay_mean_steps",
@@ -22,7 +23,10 @@ REFRESH_COLUMNS = ("refresh", "flops_per_step", "drift_share")
 DELAY_COLUMNS = ("delay", "delay_mean_steps")
 # added with components.mls_weight (eval.json's components): blank in files from before it, which trained the mean (1)
 MLS_WEIGHT_COLUMNS = ("mls_weight",)
-LATER_COLUMNS = TIMING_COLUMNS + SUITE_COLUMNS + REFRESH_COLUMNS + DELAY_COLUMNS + MLS_WEIGHT_COLUMNS
+# added with train.ffr_phase (the row's resolved spec): blank in files from before it, which trained at phase zero
+FFR_PHASE_COLUMNS = ("ffr_phase",)
+LATER_COLUMNS = (TIMING_COLUMNS + SUITE_COLUMNS + REFRESH_COLUMNS + DELAY_COLUMNS + MLS_WEIGHT_COLUMNS
+                 + FFR_PHASE_COLUMNS)
 REQUIRED_COLUMNS = tuple(c for c in RESULTS_COLUMNS if c not in LATER_COLUMNS)  # what a reader may insist on
 
 

@@ -71,7 +71,7 @@ def run_analysis(out_dir: Path, rows: list[dict]) -> None:
     """The sweep's tables and plots, where the results have what they need."""
     commands = []
     cells = [(r["row"], r["task"], r["train_seed"]) for r in rows]
-    components = {(r["fsa"], r["lvi"], r["mls"], r["mls_weight"]) for r in rows}
+    components = {(r["fsa"], r["lvi"], r["mls"], r["mls_weight"], r["ffr_phase"]) for r in rows}
     if len(components) > 1 and len(set(cells)) == len(cells):  # rows differ in components, one result per cell
         commands.append("analysis.ablation_table")
     adaptive = any(r.get("refresh") in ("drift", "random") for r in rows)  # eval.refresh beside fixed schedules

@@ -25,6 +25,7 @@ def result_row(p: Planned) -> dict | None:
         "row": p.row.axes.get("row", p.row.label), "label": p.row.label, "task": ev["task"],
         "train_seed": p.spec.train.seed, **{k: str(v).lower() for k, v in ev["components"].items()},
         "mls_weight": ev["components"].get("mls_weight", 1.0),  # evaluations from before the knob trained the mean
+        "ffr_phase": p.spec.train.ffr_phase,
         "schedule": ev["schedule"]["name"], "intervals": "-".join(map(str, intervals)),
         "ratio": max(intervals) // min(intervals) if intervals else 0, "exec_horizon": ev["exec_horizon"], "episodes": ev["episodes"],
         "successes": sum(e["success"] for e in ev["per_episode"]), "success_rate": round(ev["success_rate"], 4),
