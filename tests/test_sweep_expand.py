@@ -182,9 +182,9 @@ def test_analysis_follows_what_the_rows_vary(monkeypatch, tmp_path):
     ran = []
     monkeypatch.setattr(sweep_main.subprocess, "run", lambda cmd, **kw: ran.append(cmd[2]) or type("P", (), {"returncode": 0})())
 
-    def row(label, fsa, ratio, mls_weight=1.0):
+    def row(label, fsa, ratio, mls_weight=1.0, ffr_phase="zero"):
         return {"row": label, "task": "lift", "train_seed": 0, "fsa": fsa, "lvi": fsa, "mls": fsa, "ratio": ratio,
-                "mls_weight": mls_weight}
+                "mls_weight": mls_weight, "ffr_phase": ffr_phase}
 
     sweep_main.run_analysis(tmp_path, [row(f"{r}x", "true", r) for r in (1, 2, 4)])  # freq_ratio: one training
     assert ran == ["analysis.freq_ratio", "analysis.paired"]
@@ -194,6 +194,9 @@ def test_analysis_follows_what_the_rows_vary(monkeypatch, tmp_path):
     ran.clear()
     sweep_main.run_analysis(tmp_path, [row("UniFS", "true", 16), row("UniFS-w0.1", "true", 8, mls_weight=0.1)])
     assert ran == ["analysis.ablation_table", "analysis.paired"]  # another MLS weight is another method
+    ran.clear()
+    sweep_main.run_analysis(tmp_path, [row("UniFS", "true", 16), row("UniFS-phase", "true", 8, ffr_phase="sampled")])
+    assert ran == ["analysis.ablation_table", "analysis.paired"]  # so are sampled FFR phases
     ran.clear()
     adaptive = [{**row("fixed", "true", 16), "refresh": "fixed"}, {**row("drift", "true", 16), "refresh": "drift"},
                 {**row("fixed1", "true", 1), "refresh": "fixed"}]
