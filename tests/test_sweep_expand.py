@@ -115,7 +115,8 @@ def test_exclude_drops_the_combinations_that_match_an_entry(tmp_path):
 
 def test_shipped_sweeps_expand_and_validate(tmp_path):
     counts = {"smoke": (2, 4), "ablation": (16, 16), "seeds": (30, 30), "freq_ratio": (1, 9), "adaptive": (1, 353),
-              "delay": (2, 10), "adaptive_lift_colors": (1, 17)}
+              "delay": (2, 10), "adaptive_lift_colors": (1, 17),
+              "adaptive_phase": (1, 12)}
     for name, (n_train, n_eval) in counts.items():
         s = load_sweep(ROOT / "sweeps" / f"{name}.yaml")
         trains, evals = jobs_of(s, plan_rows(s, tmp_path / "runs"))
