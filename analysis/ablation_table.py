@@ -21,6 +21,7 @@ TASK_NAMES = {"libero_spatial": "Spatial", "libero_object": "Object", "libero_go
               "libero_90": "LIBERO-90"}
 NA = "n/a"
 LONG_NAME = 20  # suite task names longer than this are shown as "<suite> <number>"
+PHASED_MARK = "†"  # after the name of a row trained with train.ffr_phase=sampled
 
 
 @dataclass
@@ -166,9 +167,6 @@ def caption(table: Table, pm: str) -> str:
 
 def task_name(task: str) -> str:
     return TASK_NAMES.get(task, task)
-
-
-PHASED_MARK = "†"
 
 
 def row_name(row: Row) -> str:
