@@ -161,7 +161,7 @@ def caption(table: Table, pm: str) -> str:
     weighted = (" An MLS mark with a number: each earlier expert group's loss weighted by it against the last "
                 "group's (the paper's mean: 1)." if any(weight_text(r) for r in table.rows) else "")
     phased = (f" {PHASED_MARK} trained with sampled FFR block phases (train.ffr_phase, beyond the paper)."
-              if any(r.ffr_phase != "zero" for r in table.rows) else "")
+              if any(samples_phases(r) for r in table.rows) else "")
     return f"{head} {tail}{weighted}{phased} Best per column in bold."
 
 
@@ -169,9 +169,14 @@ def task_name(task: str) -> str:
     return TASK_NAMES.get(task, task)
 
 
+def samples_phases(row: Row) -> bool:
+    """Whether the row was trained with sampled FFR block phases (train.ffr_phase, neutral at zero)."""
+    return row.ffr_phase != "zero"
+
+
 def row_name(row: Row) -> str:
     """The row's label, marked where its training sampled FFR block phases."""
-    return row.label + (f" {PHASED_MARK}" if row.ffr_phase != "zero" else "")
+    return row.label + (f" {PHASED_MARK}" if samples_phases(row) else "")
 
 
 def weight_text(row: Row) -> str:

@@ -8,8 +8,7 @@ over a suite's tasks; a single task's success rate) they give the paper's Table 
 
 RESULTS_COLUMNS = (
     "row", "label", "task", "train_seed", "fsa", "lvi", "mls", "mls_weight", "ffr_phase", "schedule", "intervals", "ratio",
-    "exec_horizon",
-    "episodes", "successes", "success_rate", "mean_task_success_rate", "latency_mean_ms", "latency_min_ms",
+    "exec_horizon", "episodes", "successes", "success_rate", "mean_task_success_rate", "latency_mean_ms", "latency_min_ms",
     "latency_max_ms", "latency_p50_ms", "latency_p95_ms", "theoretical_speedup", "train_minutes", "eval_minutes",
     "training_hash", "eval_dir", "refresh", "flops_per_step", "drift_share", "delay", "delay_mean_steps",
 )
