@@ -2,6 +2,8 @@
 from __future__ import annotations
 
 import math
+import signal
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -221,3 +223,43 @@ def test_snapshots_says_what_it_takes(tmp_path, capsys):
         snapshots.main(["--help"])
     usage = capsys.readouterr().out
     assert "RUN_DIR     a run directory" in usage and "spec file" not in usage
+
+
+def spawned_workers(parent: int) -> list[int]:
+    """The multiprocessing workers (spawn_main) whose parent is `parent`, from /proc."""
+    pids = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+            cmdline = (stat.parent / "cmdline").read_bytes()
+        except OSError:  # gone meanwhile
+            continue
+        if int(fields[1]) == parent and b"spawn_main" in cmdline:
+            pids.append(int(stat.parent.name))
+    return pids
+
+
+def running(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads the process table from /proc")
+def test_sigterm_to_an_evaluation_stops_its_worker_processes():
+    """`kill` of a 2-worker evaluation leaves no worker computing on, orphaned (they would sleep 120 s)."""
+    from proc_helpers import start, stop_all, wait_for
+
+    proc = start([sys.executable, "-c", "import time\nfrom unifs.evaluate.runner import starmap_in_processes\n"
+                  "starmap_in_processes(time.sleep, [(120,), (120,)], 2)\n"])
+    try:
+        wait_for(lambda: len(spawned_workers(proc.pid)) == 2, "two worker processes", proc, timeout=120)
+        workers = spawned_workers(proc.pid)
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(timeout=60)
+        wait_for(lambda: not any(running(pid) for pid in workers), "the workers' end", timeout=30)
+    finally:
+        stop_all(proc)  # its session: orphaned workers too
+        proc.wait()

@@ -11,6 +11,7 @@ from __future__ import annotations
 import time
 from multiprocessing import get_context
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 import torch
@@ -24,6 +25,7 @@ from unifs.evaluate.outputs import eval_report, write_drift, write_eval_json, wr
 from unifs.evaluate.provenance import provenance
 from unifs.evaluate.refresh_report import refresh_summary
 from unifs.evaluate.weights import load_trained, weights_info
+from unifs.signals import sigterm_interrupts
 
 
 def refresh_tag(spec: Spec) -> str:
@@ -112,10 +114,17 @@ def run_all(spec: Spec, run_dir: Path, slots: list[EpisodeSlot] | None = None,
         return evaluate_episodes(spec, run_dir, shards[0], 0, until_achieved)
     workers = max(1, min(spec.eval.workers, len(shards)))
     threads = max(1, torch.get_num_threads() // workers)
-    with get_context("spawn").Pool(workers, maxtasksperchild=1) as pool:  # one env per process
-        parts = pool.starmap(evaluate_episodes, [(spec, run_dir, shard, threads, until_achieved) for shard in shards],
-                             chunksize=1)
+    parts = starmap_in_processes(evaluate_episodes, [(spec, run_dir, shard, threads, until_achieved) for shard in shards],
+                                 workers)
     return sorted((ep for part in parts for ep in part), key=lambda ep: ep.index)
+
+
+def starmap_in_processes(fn: Callable, arglists: list[tuple], workers: int) -> list:
+    """fn(*args) for each args, each in a fresh spawned process (one env per process), up to `workers` at once.
+    SIGTERM leaves the pool through KeyboardInterrupt, which terminates the workers: killed by Python's
+    default handler instead, this process would leave them running on, orphaned."""
+    with sigterm_interrupts(), get_context("spawn").Pool(workers, maxtasksperchild=1) as pool:
+        return pool.starmap(fn, arglists, chunksize=1)
 
 
 def schedule_name(spec: Spec) -> str:
