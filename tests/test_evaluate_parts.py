@@ -225,26 +225,31 @@ def test_snapshots_says_what_it_takes(tmp_path, capsys):
     assert "RUN_DIR     a run directory" in usage and "spec file" not in usage
 
 
+def stat_fields(proc_dir: Path) -> list[str] | None:
+    """The fields of PROC_DIR/stat after the command name (state, parent pid, ...); None once it is gone."""
+    try:
+        return (proc_dir / "stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return None
+
+
 def spawned_workers(parent: int) -> list[int]:
     """The multiprocessing workers (spawn_main) whose parent is `parent`, from /proc."""
     pids = []
-    for stat in Path("/proc").glob("[0-9]*/stat"):
+    for proc_dir in Path("/proc").glob("[0-9]*"):
+        fields = stat_fields(proc_dir)
         try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-            cmdline = (stat.parent / "cmdline").read_bytes()
+            cmdline = (proc_dir / "cmdline").read_bytes()
         except OSError:  # gone meanwhile
             continue
-        if int(fields[1]) == parent and b"spawn_main" in cmdline:
-            pids.append(int(stat.parent.name))
+        if fields is not None and int(fields[1]) == parent and b"spawn_main" in cmdline:
+            pids.append(int(proc_dir.name))
     return pids
 
 
 def running(pid: int) -> bool:
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-    except OSError:
-        return False
-    return state != "Z"
+    fields = stat_fields(Path(f"/proc/{pid}"))
+    return fields is not None and fields[0] != "Z"
 
 
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads the process table from /proc")
