@@ -119,3 +119,30 @@ def one_line_error(proc: subprocess.CompletedProcess) -> str:
     assert "Traceback" not in proc.stderr, output
     assert len(lines) == 1 and lines[0].startswith("error: "), output
     return lines[0]
+
+
+def stat_fields(proc_dir: Path) -> list[str] | None:
+    """The fields of PROC_DIR/stat after the command name (state, parent pid, ...); None once it is gone."""
+    try:
+        return (proc_dir / "stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return None
+
+
+def spawned_workers(parent: int) -> list[int]:
+    """The multiprocessing workers (spawn_main) whose parent is `parent`, from /proc."""
+    pids = []
+    for proc_dir in Path("/proc").glob("[0-9]*"):
+        fields = stat_fields(proc_dir)
+        try:
+            cmdline = (proc_dir / "cmdline").read_bytes()
+        except OSError:  # gone meanwhile
+            continue
+        if fields is not None and int(fields[1]) == parent and b"spawn_main" in cmdline:
+            pids.append(int(proc_dir.name))
+    return pids
+
+
+def running(pid: int) -> bool:
+    fields = stat_fields(Path(f"/proc/{pid}"))
+    return fields is not None and fields[0] != "Z"

@@ -2,6 +2,9 @@
 from __future__ import annotations
 
 import json
+import signal
+import sys
+from pathlib import Path
 
 import h5py
 import numpy as np
@@ -92,6 +95,29 @@ def test_resume_and_workers_give_the_same_demos(tmp_path, monkeypatch):
         for d in ("demo_0", "demo_1"):
             np.testing.assert_array_equal(a[f"data/{d}/actions"][()], b[f"data/{d}/actions"][()])
             np.testing.assert_array_equal(a[f"data/{d}/obs/agentview_rgb"][()], b[f"data/{d}/obs/agentview_rgb"][()])
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads the process table from /proc")
+def test_sigterm_to_a_collection_stops_its_workers_and_keeps_the_finished_attempts(tmp_path):
+    """`kill` of a 2-worker collection: exit 130 with the resume hint, no worker left waiting on, orphaned
+    (10-step attempts: each fails quickly, and a failed attempt is kept as well)."""
+    from proc_helpers import running, spawned_workers, start, stop_all, wait_for
+
+    out = tmp_path / "lift.hdf5"
+    kept = lambda: list(Path(f"{out}.partial").glob("attempt_*"))  # noqa: E731  finished attempts
+    proc = start([sys.executable, "-m", "unifs.collect", *FAST, "task.horizon=10", "collect.episodes=200",
+                  "collect.max_attempts=1000", "collect.workers=2", f"collect.out={out}"])
+    try:
+        wait_for(lambda: kept() and len(spawned_workers(proc.pid)) == 2,
+                 "two workers and a first attempt finished", proc, timeout=180)
+        workers = spawned_workers(proc.pid)
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(timeout=60) == 130, proc.output()
+        wait_for(lambda: not any(running(pid) for pid in workers), "the workers' end", timeout=30)
+        assert "finished demos are kept in" in proc.output()[1] and kept() and not out.exists()
+    finally:
+        stop_all(proc)  # its session: orphaned workers too
+        proc.wait()
 
 
 @pytest.mark.parametrize("args,message", [

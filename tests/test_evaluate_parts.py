@@ -225,37 +225,10 @@ def test_snapshots_says_what_it_takes(tmp_path, capsys):
     assert "RUN_DIR     a run directory" in usage and "spec file" not in usage
 
 
-def stat_fields(proc_dir: Path) -> list[str] | None:
-    """The fields of PROC_DIR/stat after the command name (state, parent pid, ...); None once it is gone."""
-    try:
-        return (proc_dir / "stat").read_text().rsplit(")", 1)[1].split()
-    except OSError:
-        return None
-
-
-def spawned_workers(parent: int) -> list[int]:
-    """The multiprocessing workers (spawn_main) whose parent is `parent`, from /proc."""
-    pids = []
-    for proc_dir in Path("/proc").glob("[0-9]*"):
-        fields = stat_fields(proc_dir)
-        try:
-            cmdline = (proc_dir / "cmdline").read_bytes()
-        except OSError:  # gone meanwhile
-            continue
-        if fields is not None and int(fields[1]) == parent and b"spawn_main" in cmdline:
-            pids.append(int(proc_dir.name))
-    return pids
-
-
-def running(pid: int) -> bool:
-    fields = stat_fields(Path(f"/proc/{pid}"))
-    return fields is not None and fields[0] != "Z"
-
-
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads the process table from /proc")
 def test_sigterm_to_an_evaluation_stops_its_worker_processes():
     """`kill` of a 2-worker evaluation leaves no worker computing on, orphaned (they would sleep 120 s)."""
-    from proc_helpers import start, stop_all, wait_for
+    from proc_helpers import running, spawned_workers, start, stop_all, wait_for
 
     proc = start([sys.executable, "-c", "import time\nfrom unifs.evaluate.runner import starmap_in_processes\n"
                   "starmap_in_processes(time.sleep, [(120,), (120,)], 2)\n"])

@@ -14,6 +14,7 @@ from unifs.config import Spec
 from unifs.data.layout import write_episode
 from unifs.envs import TaskEnv, make_env
 from unifs.envs.expert_rollout import expert_episode
+from unifs.signals import sigterm_interrupts
 
 from .partial import Partial
 
@@ -55,16 +56,19 @@ def ordered_results(known: dict[int, bool], run: Callable[[int], bool], limit: i
             yield i, known[i] if i in known else run(i)
         return
     ctx = multiprocessing.get_context("spawn")  # no GL or MuJoCo state inherited by the workers
-    pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker,
-                               initargs=(spec, partial, suite_task))
-    futures: dict[int, Future] = {}
-    submitted = 0
-    try:
-        for i in range(limit):
-            while submitted < min(limit, i + 2 * workers):  # keep every worker busy, look ahead a little
-                if submitted not in known:
-                    futures[submitted] = pool.submit(_worker_attempt, submitted)
-                submitted += 1
-            yield i, known[i] if i in known else futures.pop(i).result()
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
+    # SIGTERM as KeyboardInterrupt reaches the `finally`: killed by the default handler, this process
+    # would leave its workers waiting for work, orphaned, each with its env
+    with sigterm_interrupts():
+        pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker,
+                                   initargs=(spec, partial, suite_task))
+        futures: dict[int, Future] = {}
+        submitted = 0
+        try:
+            for i in range(limit):
+                while submitted < min(limit, i + 2 * workers):  # keep every worker busy, look ahead a little
+                    if submitted not in known:
+                        futures[submitted] = pool.submit(_worker_attempt, submitted)
+                    submitted += 1
+                yield i, known[i] if i in known else futures.pop(i).result()
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
