@@ -11,56 +11,32 @@ centre is more than 4 cm above the table top (2 cm off the table), robosuite Lif
 from __future__ import annotations
 
 import numpy as np
-from robosuite.environments.manipulation.manipulation_env import ManipulationEnv
-from robosuite.models.arenas import TableArena
 from robosuite.models.objects import BoxObject
-from robosuite.models.tasks import ManipulationTask
 
-CUBE_HALF = 0.02
+from .table_cubes import CUBE_HALF, CubesOnTable
+
 SLOT_Y = (-0.15, 0.0, 0.15)  # slot centres across the table (world y)
 JITTER = 0.02  # uniform x, y jitter of a cube around its slot
 LIFTED = 0.04  # centre height above the table top that counts as lifted (robosuite Lift's)
 RGBA = {"red": [0.9, 0.1, 0.1, 1], "green": [0.1, 0.8, 0.1, 1], "blue": [0.1, 0.2, 0.9, 1]}
 
 
-class ThreeCubes(ManipulationEnv):
+class ThreeCubes(CubesOnTable):
     """Lift the target cube (`select_task(k)`: 0 red, 1 green, 2 blue) of three."""
 
-    def __init__(self, robots, table_full_size=(0.8, 0.8, 0.05), table_friction=(1.0, 5e-3, 1e-4), **kwargs):
-        self.table_full_size = table_full_size
-        self.table_friction = table_friction
-        self.table_offset = np.array((0, 0, 0.8))
+    def __init__(self, robots, **kwargs):
         self.target = 0
         self.slots = (0, 1, 2)  # the slot of each cube (red, green, blue) in this episode
-        kwargs.pop("use_object_obs", None)
-        kwargs.pop("reward_shaping", None)
-        super().__init__(robots=robots, **kwargs)
+        super().__init__(robots, **kwargs)
 
-    # --- model -----------------------------------------------------------------------------
-    def _load_model(self):
-        super()._load_model()
-        xpos = self.robots[0].robot_model.base_xpos_offset["table"](self.table_full_size[0])
-        self.robots[0].robot_model.set_base_xpos(xpos)
-        arena = TableArena(table_full_size=self.table_full_size, table_friction=self.table_friction,
-                           table_offset=self.table_offset)
-        arena.set_origin([0, 0, 0])
-        self.cubes = [BoxObject(name=f"{c}_cube", size=[CUBE_HALF] * 3, rgba=rgba) for c, rgba in RGBA.items()]
-        self.model = ManipulationTask(mujoco_arena=arena, mujoco_robots=[r.robot_model for r in self.robots],
-                                      mujoco_objects=self.cubes)
-
-    def _setup_references(self):
-        super()._setup_references()
-        self.cube_body_ids = [self.sim.model.body_name2id(c.root_body) for c in self.cubes]
+    def make_cubes(self) -> list[BoxObject]:
+        return [BoxObject(name=f"{c}_cube", size=[CUBE_HALF] * 3, rgba=rgba) for c, rgba in RGBA.items()]
 
     def _reset_internal(self):
         super()._reset_internal()
         self.slots = tuple(int(s) for s in self.rng.permutation(len(self.cubes)))
         for cube, slot in zip(self.cubes, self.slots):
-            xy = np.array([0.0, SLOT_Y[slot]]) + self.rng.uniform(-JITTER, JITTER, 2)
-            yaw = self.rng.uniform(-np.pi / 4, np.pi / 4)
-            pos = np.array([xy[0], xy[1], self.table_offset[2] + CUBE_HALF])
-            quat = np.array([np.cos(yaw / 2), 0, 0, np.sin(yaw / 2)])  # wxyz
-            self.sim.data.set_joint_qpos(cube.joints[0], np.concatenate([pos, quat]))
+            self.place_cube(cube, np.array([0.0, SLOT_Y[slot]]) + self.rng.uniform(-JITTER, JITTER, 2))
 
     # --- task --------------------------------------------------------------------------------
     def select_task(self, k: int) -> None:
@@ -68,9 +44,6 @@ class ThreeCubes(ManipulationEnv):
         if not 0 <= k < len(self.cubes):
             raise ValueError(f"ThreeCubes has tasks 0 to {len(self.cubes) - 1}, not {k}")
         self.target = k
-
-    def cube_pos(self, i: int) -> np.ndarray:
-        return np.array(self.sim.data.body_xpos[self.cube_body_ids[i]])
 
     def lifted(self, i: int) -> bool:
         return bool(self.cube_pos(i)[2] > self.table_offset[2] + LIFTED)
@@ -81,6 +54,3 @@ class ThreeCubes(ManipulationEnv):
 
     def _check_success(self):
         return self.lifted(self.target)
-
-    def reward(self, action=None):
-        return 1.0 if self._check_success() else 0.0

@@ -12,56 +12,37 @@ what to pick next is decided only by which cube was moved before. docs/tasks.md 
 from __future__ import annotations
 
 import numpy as np
-from robosuite.environments.manipulation.manipulation_env import ManipulationEnv
 from robosuite.models.arenas import TableArena
 from robosuite.models.objects import BoxObject
-from robosuite.models.tasks import ManipulationTask
 from robosuite.utils.mjcf_utils import new_geom
 
-CUBE_HALF = 0.02
+from .table_cubes import CUBE_HALF, CubesOnTable
+
 ZONE_Y = (-0.15, 0.15)  # zone centres in the table frame
 SLOT_X = (-0.06, 0.06)  # slot offsets inside a zone
 ZONE_HALF = (0.11, 0.07)
 JITTER = 0.01  # uniform xy jitter of a starting cube around its slot (about the expert's placing error)
 
 
-class SwapCubes(ManipulationEnv):
+class SwapCubes(CubesOnTable):
     """Swap a red and a green cube between two zones."""
 
-    def __init__(self, robots, table_full_size=(0.8, 0.8, 0.05), table_friction=(1.0, 5e-3, 1e-4), **kwargs):
-        self.table_full_size = table_full_size
-        self.table_friction = table_friction
-        self.table_offset = np.array((0, 0, 0.8))
+    def __init__(self, robots, **kwargs):
         self.start_zone = (0, 1)  # zone index each cube (red, green) started in
         self.start_slot = (0, 0)
-        kwargs.pop("use_object_obs", None)
-        kwargs.pop("reward_shaping", None)
-        super().__init__(robots=robots, **kwargs)
+        super().__init__(robots, **kwargs)
 
-    # --- model -----------------------------------------------------------------------------
-    def _load_model(self):
-        super()._load_model()
-        xpos = self.robots[0].robot_model.base_xpos_offset["table"](self.table_full_size[0])
-        self.robots[0].robot_model.set_base_xpos(xpos)
-        arena = TableArena(table_full_size=self.table_full_size, table_friction=self.table_friction,
-                           table_offset=self.table_offset)
-        arena.set_origin([0, 0, 0])
+    def decorate_arena(self, arena: TableArena) -> None:
         top = self.table_full_size[2] / 2 + 0.0005  # table body frame is the table's centre
         for i, y in enumerate(ZONE_Y):
             arena.table_body.append(new_geom(
                 name=f"zone{i}", type="box", size=[ZONE_HALF[0], ZONE_HALF[1], 0.0005], pos=[0, y, top],
                 group=1, rgba=[0.25, 0.35, 0.75, 1], contype=0, conaffinity=0,
             ))
-        self.cubes = [
-            BoxObject(name="red_cube", size=[CUBE_HALF] * 3, rgba=[0.9, 0.1, 0.1, 1]),
-            BoxObject(name="green_cube", size=[CUBE_HALF] * 3, rgba=[0.1, 0.8, 0.1, 1]),
-        ]
-        self.model = ManipulationTask(mujoco_arena=arena, mujoco_robots=[r.robot_model for r in self.robots],
-                                      mujoco_objects=self.cubes)
 
-    def _setup_references(self):
-        super()._setup_references()
-        self.cube_body_ids = [self.sim.model.body_name2id(c.root_body) for c in self.cubes]
+    def make_cubes(self) -> list[BoxObject]:
+        return [BoxObject(name="red_cube", size=[CUBE_HALF] * 3, rgba=[0.9, 0.1, 0.1, 1]),
+                BoxObject(name="green_cube", size=[CUBE_HALF] * 3, rgba=[0.1, 0.8, 0.1, 1])]
 
     def _reset_internal(self):
         super()._reset_internal()
@@ -69,16 +50,9 @@ class SwapCubes(ManipulationEnv):
         self.start_zone = (red_zone, 1 - red_zone)
         self.start_slot = tuple(int(s) for s in self.rng.integers(2, size=2))
         for cube, zone, slot in zip(self.cubes, self.start_zone, self.start_slot):
-            xy = slot_xy(zone, slot) + self.rng.uniform(-JITTER, JITTER, 2)
-            yaw = self.rng.uniform(-np.pi / 4, np.pi / 4)
-            pos = np.array([xy[0], xy[1], self.table_offset[2] + CUBE_HALF])
-            quat = np.array([np.cos(yaw / 2), 0, 0, np.sin(yaw / 2)])  # wxyz
-            self.sim.data.set_joint_qpos(cube.joints[0], np.concatenate([pos, quat]))
+            self.place_cube(cube, slot_xy(zone, slot) + self.rng.uniform(-JITTER, JITTER, 2))
 
     # --- task --------------------------------------------------------------------------------
-    def cube_pos(self, i: int) -> np.ndarray:
-        return np.array(self.sim.data.body_xpos[self.cube_body_ids[i]])
-
     def zone_of(self, pos: np.ndarray) -> int | None:
         """The zone whose footprint contains `pos` (x, y), or None."""
         for i, y in enumerate(ZONE_Y):
@@ -94,9 +68,6 @@ class SwapCubes(ManipulationEnv):
             if self._check_grasp(gripper=self.robots[0].gripper, object_geoms=cube):
                 return False
         return True
-
-    def reward(self, action=None):
-        return 1.0 if self._check_success() else 0.0
 
 
 def slot_xy(zone: int, slot: int) -> np.ndarray:
