@@ -87,7 +87,7 @@ def test_an_evaluation_is_its_row_whatever_eval_knobs_the_run_was_trained_with(t
 
     from unifs.config import load_spec
     from unifs.config.load import dump_spec
-    from unifs.evaluate.__main__ import load_eval_spec
+    from unifs.evaluate.eval_spec import load_eval_spec
 
     s = load_sweep(sweep_file(tmp_path, overrides=["eval.episodes=3"], grid={"setting": {
         "fixed": ["eval.intervals=[1,1,1,1,1]"],

@@ -11,14 +11,11 @@ runs/<training hash>)/eval/<label>-untrained/, e.g.
 """
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Sequence
 
 from unifs.cli import run_main, spec_parser
-from unifs.config import load_spec, training_hash
-from unifs.errors import SpecError
+from unifs.evaluate.eval_spec import eval_target
 from unifs.evaluate.runner import evaluate
-from unifs.run_dirs import CONFIG, run_dir_of
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -27,26 +24,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                          target_help="a run directory (runs/<training hash>/), or a spec file (experiments/*.yaml) to "
                                      "evaluate an untrained policy: a wiring check")
     args = parser.parse_intermixed_args(argv)
-    if Path(args.run_dir).is_dir():
-        run_dir = Path(args.run_dir)
-        spec = load_eval_spec(run_dir, args.overrides)
-    else:
-        spec = load_spec(args.run_dir, [*args.overrides, "eval.untrained=true"])
-        run_dir = run_dir_of(spec)
+    spec, run_dir = eval_target(args.run_dir, args.overrides)
     out = evaluate(spec, run_dir)
     print(f"wrote {out / 'eval.json'}")
     return 0
-
-
-def load_eval_spec(run_dir: Path, overrides: Sequence[str]):
-    """The run's saved spec with evaluation overrides, refusing overrides that change what was trained."""
-    if not (run_dir / CONFIG).is_file():
-        raise SpecError(f"{run_dir}: not a run directory (no {CONFIG}); train one with python -m unifs.train")
-    spec = load_spec(run_dir, overrides)
-    if training_hash(spec) != training_hash(load_spec(run_dir)):
-        raise SpecError(f"{run_dir}: evaluation overrides may only change eval.* and run-time fields, "
-                        "not what was trained; train a new run for that")
-    return spec
 
 
 if __name__ == "__main__":

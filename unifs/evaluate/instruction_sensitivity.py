@@ -37,7 +37,7 @@ from unifs.collect import dataset_paths
 from unifs.config import Spec, training_hash
 from unifs.data.files import open_files
 from unifs.errors import SpecError
-from unifs.evaluate.__main__ import load_eval_spec
+from unifs.evaluate.eval_spec import load_eval_spec
 from unifs.evaluate.runner import eval_label
 from unifs.evaluate.weights import load_trained, weights_info
 from unifs.model.inputs import Observation

@@ -24,14 +24,14 @@ from typing import Sequence
 
 from unifs.atomic import atomic_write_json, atomic_write_text
 from unifs.cli import run_main, spec_parser
-from unifs.config import Spec, load_spec, training_hash
+from unifs.config import Spec, training_hash
 from unifs.envs import EpisodeSlot, Protocol, protocol_of
 from unifs.errors import SpecError
 from unifs.evaluate.closed_loop import ClosedLoopEpisode
+from unifs.evaluate.eval_spec import eval_target
 from unifs.evaluate.provenance import provenance
 from unifs.evaluate.runner import eval_label, run_all
 from unifs.evaluate.weights import weights_info
-from unifs.run_dirs import run_dir_of
 
 CONTROL = "(no instruction)"
 NONE = "none"
@@ -135,18 +135,11 @@ def check_instructions(spec: Spec, run_dir: Path) -> Path:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from unifs.evaluate.__main__ import load_eval_spec
-
     parser = spec_parser("python -m unifs.evaluate.instructions", "Instruction following on a shared-scene suite: "
                          "a confusion matrix of instruction x task achieved, with a no-instruction control.",
                          target="RUN_DIR")
     args = parser.parse_intermixed_args(argv)
-    if Path(args.run_dir).is_dir():
-        run_dir = Path(args.run_dir)
-        spec = load_eval_spec(run_dir, args.overrides)
-    else:
-        spec = load_spec(args.run_dir, [*args.overrides, "eval.untrained=true"])
-        run_dir = run_dir_of(spec)
+    spec, run_dir = eval_target(args.run_dir, args.overrides)
     out = check_instructions(spec, run_dir)
     print(markdown_of(out), end="")
     print(f"wrote {out / 'instructions.json'}, {out / 'confusion.csv'}, {out / 'confusion.md'}")

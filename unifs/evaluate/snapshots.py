@@ -16,7 +16,7 @@ from typing import Sequence
 
 from unifs.cli import run_main, spec_parser
 from unifs.errors import SpecError
-from unifs.evaluate.__main__ import load_eval_spec
+from unifs.evaluate.eval_spec import load_eval_spec
 from unifs.evaluate.runner import eval_label, evaluate
 from unifs.run_dirs import SNAPSHOTS, tensorboard_writer
 
