@@ -11,26 +11,23 @@ centre is more than 4 cm above the table top (2 cm off the table), robosuite Lif
 from __future__ import annotations
 
 import numpy as np
-from robosuite.models.objects import BoxObject
 
-from .table_cubes import CUBE_HALF, CubesOnTable
+from .table_cubes import CubesOnTable
 
 SLOT_Y = (-0.15, 0.0, 0.15)  # slot centres across the table (world y)
 JITTER = 0.02  # uniform x, y jitter of a cube around its slot
 LIFTED = 0.04  # centre height above the table top that counts as lifted (robosuite Lift's)
-RGBA = {"red": [0.9, 0.1, 0.1, 1], "green": [0.1, 0.8, 0.1, 1], "blue": [0.1, 0.2, 0.9, 1]}
 
 
 class ThreeCubes(CubesOnTable):
     """Lift the target cube (`select_task(k)`: 0 red, 1 green, 2 blue) of three."""
 
+    COLOURS = ("red", "green", "blue")
+
     def __init__(self, robots, **kwargs):
         self.target = 0
         self.slots = (0, 1, 2)  # the slot of each cube (red, green, blue) in this episode
         super().__init__(robots, **kwargs)
-
-    def make_cubes(self) -> list[BoxObject]:
-        return [BoxObject(name=f"{c}_cube", size=[CUBE_HALF] * 3, rgba=rgba) for c, rgba in RGBA.items()]
 
     def _reset_internal(self):
         super()._reset_internal()

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import numpy as np
 from robosuite.models.arenas import TableArena
-from robosuite.models.objects import BoxObject
 from robosuite.utils.mjcf_utils import new_geom
 
 from .table_cubes import CUBE_HALF, CubesOnTable
@@ -27,6 +26,8 @@ JITTER = 0.01  # uniform xy jitter of a starting cube around its slot (about the
 class SwapCubes(CubesOnTable):
     """Swap a red and a green cube between two zones."""
 
+    COLOURS = ("red", "green")
+
     def __init__(self, robots, **kwargs):
         self.start_zone = (0, 1)  # zone index each cube (red, green) started in
         self.start_slot = (0, 0)
@@ -39,10 +40,6 @@ class SwapCubes(CubesOnTable):
                 name=f"zone{i}", type="box", size=[ZONE_HALF[0], ZONE_HALF[1], 0.0005], pos=[0, y, top],
                 group=1, rgba=[0.25, 0.35, 0.75, 1], contype=0, conaffinity=0,
             ))
-
-    def make_cubes(self) -> list[BoxObject]:
-        return [BoxObject(name="red_cube", size=[CUBE_HALF] * 3, rgba=[0.9, 0.1, 0.1, 1]),
-                BoxObject(name="green_cube", size=[CUBE_HALF] * 3, rgba=[0.1, 0.8, 0.1, 1])]
 
     def _reset_internal(self):
         super()._reset_internal()

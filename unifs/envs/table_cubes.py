@@ -2,7 +2,7 @@
 
 A Panda at robosuite's table (0.8 × 0.8 m, its top 0.8 m high at the world origin), 4 cm cubes set
 flat on the top at an x, y position with a random yaw (±45°), and a 0/1 reward from the task's
-success test. A subclass names its cubes (`make_cubes`), may add geoms to the arena
+success test. A subclass names its cubes' colours (`COLOURS`), may add geoms to the arena
 (`decorate_arena`) and places the cubes in `_reset_internal`.
 """
 from __future__ import annotations
@@ -14,10 +14,13 @@ from robosuite.models.objects import BoxObject
 from robosuite.models.tasks import ManipulationTask
 
 CUBE_HALF = 0.02
+RGBA = {"red": [0.9, 0.1, 0.1, 1], "green": [0.1, 0.8, 0.1, 1], "blue": [0.1, 0.2, 0.9, 1]}
 
 
 class CubesOnTable(ManipulationEnv):
     """The shared scene; not a task of its own (no `_check_success`)."""
+
+    COLOURS: tuple[str, ...] = ()  # one cube `<colour>_cube` per colour, in this order
 
     def __init__(self, robots, table_full_size=(0.8, 0.8, 0.05), table_friction=(1.0, 5e-3, 1e-4), **kwargs):
         self.table_full_size = table_full_size
@@ -26,9 +29,6 @@ class CubesOnTable(ManipulationEnv):
         kwargs.pop("use_object_obs", None)
         kwargs.pop("reward_shaping", None)
         super().__init__(robots=robots, **kwargs)
-
-    def make_cubes(self) -> list[BoxObject]:
-        raise NotImplementedError(f"{type(self).__name__} names no cubes (make_cubes)")
 
     def decorate_arena(self, arena: TableArena) -> None:
         """Geoms a task adds to the table (none by default)."""
@@ -41,7 +41,7 @@ class CubesOnTable(ManipulationEnv):
                            table_offset=self.table_offset)
         arena.set_origin([0, 0, 0])
         self.decorate_arena(arena)
-        self.cubes = self.make_cubes()
+        self.cubes = [BoxObject(name=f"{c}_cube", size=[CUBE_HALF] * 3, rgba=RGBA[c]) for c in self.COLOURS]
         self.model = ManipulationTask(mujoco_arena=arena, mujoco_robots=[r.robot_model for r in self.robots],
                                       mujoco_objects=self.cubes)
 
