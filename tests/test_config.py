@@ -273,6 +273,19 @@ def test_ffr_phase_is_a_choice_left_out_of_the_hash_at_zero():
         load_spec(UNIFS, ["train.ffr_phase=random"])
 
 
+def test_film_input_and_init_are_film_knobs_left_out_of_the_hash_at_their_neutral_values():
+    film = "experiments/unifs_lift_colors_film.yaml"
+    assert training_hash(load_spec(film, ["model.film_input=layernorm"])) == training_hash(load_spec(film))
+    assert training_hash(load_spec(film, ["model.film_input=centered"])) != training_hash(load_spec(film))
+    with pytest.raises(SpecError, match=r"model.film_input='centred': expected layernorm or centered"):
+        load_spec(film, ["model.film_input=centred"])
+    with pytest.raises(SpecError, match=r"model.film_input='centered' needs model.instruction_film=true"):
+        load_spec(UNIFS, ["model.film_input=centered"])
+    assert training_hash(load_spec(film, ["model.film_init_std=0.0"])) == training_hash(load_spec(film))
+    with pytest.raises(SpecError, match=r"model.film_init_std=0.01: must be >= 0, and > 0 only with model.instruction_film"):
+        load_spec(UNIFS, ["model.film_init_std=0.01"])
+
+
 def test_bad_files_and_choices(exp):
     with pytest.raises(SpecError, match=r"nope\.yaml: no such spec file"):
         load_spec(exp / "nope.yaml")

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import pytest
 import torch
+import torch.nn.functional as F
 
 from model_helpers import micro_policy, micro_spec, single_thread, temporal_batch  # noqa: F401
 from unifs.errors import SpecError
@@ -318,21 +319,25 @@ def test_pooled_llm_input_keeps_train_infer_exactness():
         spec.validate()
 
 
-def film_policy(seed: int = 0):
-    """The micro policy with instruction FiLM, its maps drawn at random (trained ones are not zero)."""
+def film_policy(seed: int = 0, film_input: str = "layernorm", text_tokens: int = 8):
+    """The micro policy with instruction FiLM, its maps (and a centred input's running average)
+    drawn at random: trained ones are not zero."""
     spec = micro_spec()
-    spec.model.instruction_film = True
+    spec.model.instruction_film, spec.model.film_input, spec.model.llm.max_text_tokens = True, film_input, text_tokens
     spec.validate()
     torch.manual_seed(seed)
     policy = build_policy(spec).eval()
     with torch.no_grad():
         for m in policy.film.maps.values():
             m.weight.normal_(std=0.3)
+        if policy.film.centered:
+            policy.film.text_average.normal_(std=0.05)
     return policy
 
 
-def test_instruction_film_keeps_train_infer_exactness():
-    policy = film_policy()
+@pytest.mark.parametrize("film_input", ["layernorm", "centered"])
+def test_instruction_film_keeps_train_infer_exactness(film_input):
+    policy = film_policy(film_input=film_input)
     obs = temporal_batch(policy, k=20)
     with torch.no_grad():
         chunks = policy.forward_train(obs)[-1][0]
@@ -367,6 +372,59 @@ def test_instruction_film_makes_the_towers_depend_on_the_instruction():
     chunk = InferenceEngine(untrained, untrained.intervals).step(obs)
     untrained.film = None
     torch.testing.assert_close(InferenceEngine(untrained, untrained.intervals).step(obs), chunk, rtol=0, atol=0)
+    spec.model.film_init_std = 0.05
+    torch.manual_seed(0)
+    drawn = build_policy(spec).eval()  # random maps: the instruction reaches the towers before any training
+    assert (tower_out(drawn, "lift red") - tower_out(drawn, "lift blue")).abs().max() > 1e-2
+
+
+def test_centered_film_input_reads_only_what_tells_instructions_apart():
+    """Training forwards track the instructions' average mean embedding; less it, two instructions
+    that share all but one word point opposite ways (layer-normed means: almost the same way). A
+    sample's input never depends on its batch, and evaluation leaves the average alone."""
+    texts = ["lift the red cube", "lift the green cube"]
+    policy = film_policy(film_input="centered", text_tokens=24).train()
+    film, ids = policy.film, policy.tokenize(texts)
+    embeddings, valid = policy.llm.embed_tokens(ids), ids != policy.tokenizer.pad_id
+    means = ((embeddings * valid[..., None]).sum(1) / valid.sum(1, keepdim=True)).detach()
+
+    def cosine(v):
+        return F.cosine_similarity(v[0], v[1], dim=0).item()
+
+    with torch.no_grad():
+        film.centered = False
+        assert cosine(film.pooled(embeddings, valid)) > 0.8
+        film.centered = True
+    average = film.text_average.clone()
+    alone = film.pooled(embeddings[:1], valid[:1])
+    film.text_average.copy_(average)
+    torch.testing.assert_close(film.pooled(embeddings, valid)[:1], alone, rtol=0, atol=0)
+
+    film.text_average.zero_(), film.text_batches.zero_()
+    policy.loss(temporal_batch(policy, b=2, k=4, texts=texts), torch.randn(2, 4, 8, 7))[0].backward()
+    assert int(film.text_batches) == 2  # one call per tower
+    torch.testing.assert_close(film.text_average, means.mean(0))
+    with torch.no_grad():
+        assert cosine(film.pooled(embeddings, valid)) < -0.99
+        tracked = film.text_average.clone()
+        policy.forward_train(temporal_batch(policy, k=2))
+    policy.eval().forward_train(temporal_batch(policy, k=2))
+    torch.testing.assert_close(film.text_average, tracked, rtol=0, atol=0)
+
+
+def test_film_separation_measures_the_film_inputs_and_scales():
+    from unifs.evaluate.instruction_sensitivity import film_separation
+
+    policy = film_policy(text_tokens=24)
+    ids = policy.tokenize(["lift the red cube", "lift the green cube"])
+    report = film_separation(policy, ids)
+    pooled = policy.film.pooled(policy.llm.embed_tokens(ids), ids != policy.tokenizer.pad_id).detach()
+    assert report["input_cosine"] == pytest.approx(F.cosine_similarity(pooled[0], pooled[1], dim=0).item(), abs=1e-4)
+    for tower, m in policy.film.maps.items():
+        gamma = m(pooled)[:, : m.out_features // 2].detach()
+        assert report["scale"][tower]["task_part"] == pytest.approx((gamma[0] - gamma[1]).norm().item() / 2, abs=1e-3)
+        assert report["scale"][tower]["shared"] == pytest.approx(gamma.mean(0).norm().item(), abs=1e-3)
+    assert film_separation(micro_policy(), ids) is None
 
 
 def test_one_tower_and_any_image_size():

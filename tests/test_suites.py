@@ -208,6 +208,6 @@ def test_instruction_sensitivity_compares_the_suite_instructions_on_the_runs_own
     assert [report["by_frame"][t]["demo_spread"] for t in ("0", "2")] == pytest.approx(demo_gaps, abs=1e-4)
     assert all(row["to_instruction"] > 0 and row["to_frame"] > 0 for row in report["by_frame"].values())
     assert report["instruction_spread"] > 0 and report["empty_spread"] > 0  # random weights: the text reaches the action
-    assert "instruction spread" in capsys.readouterr().out
+    assert "instruction spread" in capsys.readouterr().out and report["film"] is None  # a run without FiLM
     with pytest.raises(SpecError, match="no demo is that long"):
         sensitivity_main([str(run_dir), "--frames", "100000"])

@@ -80,6 +80,17 @@ class ModelConfig:
         "so the towers' features, which the LLM's causal order keeps text-blind, can depend on the task",
         neutral=False,
     )
+    film_input: str = knob(
+        "layernorm", "what the FiLM maps read of the instruction: layernorm = its mean token embedding, layer-normed "
+        "| centered = that mean less its running average over training batches, then layer-normed (drops what all "
+        "instructions share, which otherwise is most of each vector)",
+        neutral="layernorm",
+    )
+    film_init_std: float = knob(
+        0.0, "std of the FiLM maps' initial weights (their biases start at zero): 0 = zero maps, an untrained "
+        "FiLM is the identity; > 0 = the towers' features depend on the instruction from the first step",
+        neutral=0.0,
+    )
     num_action_queries: int = knob(8, "learned ActionQuery tokens appended to the LLM input")
     chunk_size: int = knob(8, "actions predicted per chunk (T)")
     action_dim: int = knob(7, "action dimension (D)")
@@ -163,5 +174,13 @@ class ModelConfig:
             raise SpecError(f"{path}.llm.vocab_size={self.llm.vocab_size}: the byte tokenizer needs at least 257 ids")
         if self.attention not in ("sdpa", "eager"):
             raise SpecError(f"{path}.attention={self.attention!r}: expected sdpa or eager")
+        if self.film_input not in ("layernorm", "centered"):
+            raise SpecError(f"{path}.film_input={self.film_input!r}: expected layernorm or centered", f"{path}.film_input")
+        if self.film_input != "layernorm" and not self.instruction_film:
+            raise SpecError(f"{path}.film_input={self.film_input!r} needs {path}.instruction_film=true (without FiLM "
+                            "nothing reads it)", f"{path}.film_input")
+        if self.film_init_std < 0 or (self.film_init_std and not self.instruction_film):
+            raise SpecError(f"{path}.film_init_std={self.film_init_std}: must be >= 0, and > 0 only with "
+                            f"{path}.instruction_film=true", f"{path}.film_init_std")
         if self.num_action_queries < 1:
             raise SpecError(f"{path}.num_action_queries={self.num_action_queries}: must be >= 1")

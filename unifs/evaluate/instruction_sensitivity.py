@@ -14,7 +14,8 @@ difference
 
 A policy that follows the instruction has an instruction_spread near the demo_spread; one that
 ignores it has an instruction_spread near 0 while its empty_spread shows that the text path is
-connected. `by_frame` splits it per frame index and adds, for task j's frame under task i's
+connected. With instruction FiLM, `film` says how far apart the instructions are where FiLM
+reads them (see film_separation). `by_frame` splits it per frame index and adds, for task j's frame under task i's
 instruction (i != j), the gap of the action to task i's demo action (`to_instruction`) and to task
 j's (`to_frame`): a policy that reads the task off its own motion in the frame (behaviour cloning's
 copycat) is near task j's action wherever the demos have already parted ways. Writes
@@ -51,6 +52,25 @@ def first_actions(policy, images: np.ndarray, proprio: np.ndarray, text_ids: tor
     with torch.no_grad():
         chunks = policy.forward_train(obs, [1] * len(policy.intervals))
     return chunks[-1][:, 0, 0, :3].numpy()
+
+
+def film_separation(policy, ids: torch.Tensor) -> dict | None:
+    """With instruction FiLM, how the instructions (`ids`) differ where FiLM reads them: the mean cosine
+    between two instructions' FiLM inputs, and per tower the mean norm of an instruction's scale (gamma)
+    less the instructions' mean scale (`task_part`) against the mean scale's norm (`shared`)."""
+    film = policy.film
+    if film is None:
+        return None
+    with torch.no_grad():
+        pooled = film.pooled(policy.llm.embed_tokens(ids), ids != policy.tokenizer.pad_id)
+        cosine = torch.nn.functional.cosine_similarity(pooled[:, None], pooled[None], dim=-1)
+        pairs = cosine[torch.triu_indices(len(ids), len(ids), 1).unbind()]
+        scale = {}
+        for tower, m in film.maps.items():
+            gamma = m(pooled)[:, : m.out_features // 2]
+            scale[tower] = {"task_part": round(float((gamma - gamma.mean(0)).norm(dim=-1).mean()), 4),
+                            "shared": round(float(gamma.mean(0).norm()), 4)}
+    return {"input_cosine": round(float(pairs.mean()), 4), "scale": scale}
 
 
 def mean_pair_gap(rows: np.ndarray) -> float:
@@ -106,7 +126,7 @@ def sensitivity(spec: Spec, run_dir: Path, demos: int, frames: list[int]) -> dic
     return {**{key: float(np.mean(total[key])) for key in SPREADS}, "frames_per_file": len(total["demo_spread"]),
             "by_frame": {str(t): {key: round(float(np.mean(v)), 4) for key, v in row.items() if key != "empty_spread"}
                          for t, row in rows.items()},
-            "instructions": texts, "demos": demos, "frames": frames}
+            "film": film_separation(policy, ids[:-1]), "instructions": texts, "demos": demos, "frames": frames}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -131,6 +151,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     atomic_write_json(out, report)
     print(f"instruction spread {report['instruction_spread']:.4f}, empty-instruction spread "
           f"{report['empty_spread']:.4f}, demos' spread {report['demo_spread']:.4f} (step {report['weights']['step']}; {out})")
+    if report["film"]:
+        parts = ", ".join(f"{t} {v['task_part']:.3f} of {v['shared']:.3f}" for t, v in report["film"]["scale"].items())
+        print(f"  FiLM: its inputs for two instructions at cosine {report['film']['input_cosine']:.3f}; the "
+              f"instruction's own part of its scale against the shared part: {parts}")
     for t, row in report["by_frame"].items():
         print(f"  frame {t}: instruction spread {row['instruction_spread']:.4f}, demos' {row['demo_spread']:.4f}; "
               f"under another task's instruction the action is {row['to_instruction']:.3f} from that task's demo, "

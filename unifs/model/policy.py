@@ -52,7 +52,9 @@ class UniFSPolicy(nn.Module):
         self.towers = nn.ModuleDict({n: VisionTower(n, t, cfg.image_size, cfg.attention) for n, t in cfg.towers().items()})
         vision_width = sum(t.width for t in self.towers.values())
         self.llm = LanguageModel(cfg.llm, vision_width, cfg.num_action_queries, cfg.attention)
-        self.film = InstructionFiLM(self.llm.width, {n: t.width for n, t in self.towers.items()}) if cfg.instruction_film else None
+        widths = {n: t.width for n, t in self.towers.items()}
+        self.film = (InstructionFiLM(self.llm.width, widths, cfg.film_input == "centered", cfg.film_init_std)
+                     if cfg.instruction_film else None)
         latents = self.schedule.expert_latents
         self.expert = ActionExpert(
             self.llm.width, cfg.expert.num_heads, cfg.expert.intermediate_size,
