@@ -29,7 +29,10 @@ class InstructionFiLM(nn.Module):
         self.norm = nn.LayerNorm(text_width)
         self.maps = nn.ModuleDict({name: nn.Linear(text_width, 2 * width) for name, width in tower_widths.items()})
         for m in self.maps.values():
-            nn.init.normal_(m.weight, std=init_std) if init_std else nn.init.zeros_(m.weight)
+            if init_std:
+                nn.init.normal_(m.weight, std=init_std)
+            else:
+                nn.init.zeros_(m.weight)
             nn.init.zeros_(m.bias)
         if centered:
             self.register_buffer("text_average", torch.zeros(text_width))
