@@ -400,7 +400,8 @@ def test_centered_film_input_reads_only_what_tells_instructions_apart():
     film.text_average.copy_(average)
     torch.testing.assert_close(film.pooled(embeddings, valid)[:1], alone, rtol=0, atol=0)
 
-    film.text_average.zero_(), film.text_batches.zero_()
+    film.text_average.zero_()
+    film.text_batches.zero_()
     policy.loss(temporal_batch(policy, b=2, k=4, texts=texts), torch.randn(2, 4, 8, 7))[0].backward()
     assert int(film.text_batches) == 2  # one call per tower
     torch.testing.assert_close(film.text_average, means.mean(0))

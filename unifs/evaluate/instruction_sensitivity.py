@@ -62,12 +62,12 @@ def film_separation(policy, ids: torch.Tensor) -> dict | None:
     if film is None:
         return None
     with torch.no_grad():
-        pooled = film.pooled(policy.llm.embed_tokens(ids), ids != policy.tokenizer.pad_id)
+        pooled = policy.film_pooled(ids)
         cosine = torch.nn.functional.cosine_similarity(pooled[:, None], pooled[None], dim=-1)
         pairs = cosine[torch.triu_indices(len(ids), len(ids), 1).unbind()]
         scale = {}
-        for tower, m in film.maps.items():
-            gamma = m(pooled)[:, : m.out_features // 2]
+        for tower in film.maps:
+            gamma = film.scale_shift(tower, pooled)[0]
             scale[tower] = {"task_part": round(float((gamma - gamma.mean(0)).norm(dim=-1).mean()), 4),
                             "shared": round(float(gamma.mean(0).norm()), 4)}
     return {"input_cosine": round(float(pairs.mean()), 4), "scale": scale}

@@ -56,7 +56,11 @@ class InstructionFiLM(nn.Module):
         self.text_average.lerp_(mean.mean(0).to(self.text_average.dtype), rate)
         self.text_batches += 1
 
+    def scale_shift(self, tower: str, pooled: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(gamma, beta), each (N, tower width), of `pooled` (N, W) for `tower`."""
+        return self.maps[tower](pooled).chunk(2, dim=-1)
+
     def forward(self, tower: str, tokens: torch.Tensor, pooled: torch.Tensor) -> torch.Tensor:
         """Tokens (N, n_cams, tokens, width) scaled by 1 + gamma and shifted by beta of `pooled` (N, W)."""
-        gamma, beta = self.maps[tower](pooled).to(tokens.dtype)[:, None, None].chunk(2, dim=-1)
+        gamma, beta = (x.to(tokens.dtype)[:, None, None] for x in self.scale_shift(tower, pooled))
         return tokens * (1 + gamma) + beta

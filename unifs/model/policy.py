@@ -90,8 +90,11 @@ class UniFSPolicy(nn.Module):
         h = self.towers[name].embed(s["images"])
         if self.film is None:
             return h
-        ids = s["text_ids"]
-        return self.film(name, h, self.film.pooled(self.llm.embed_tokens(ids), ids != self.tokenizer.pad_id))
+        return self.film(name, h, self.film_pooled(s["text_ids"]))
+
+    def film_pooled(self, ids: torch.Tensor) -> torch.Tensor:
+        """What FiLM reads of the instructions `ids` (N, L): their pooled token embeddings (film.pooled)."""
+        return self.film.pooled(self.llm.embed_tokens(ids), ids != self.tokenizer.pad_id)
 
     def _tower_layer(self, name: str, i: int, s: State) -> torch.Tensor:
         return self.towers[name].layer(i, s[f"{name}.{i - 1}" if i else f"{name}.embed"])
