@@ -11,7 +11,7 @@ from typing import Sequence
 from unifs.cli import run_main, spec_parser
 from unifs.config import load_spec
 from unifs.run_dirs import claim_run_dir
-from unifs.train.distributed import from_main, init_world
+from unifs.train.distributed import from_main, joined_world
 from unifs.train.loop import train
 
 
@@ -19,9 +19,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = spec_parser("python -m unifs.train", "Train a policy from an experiment spec.")
     args = parser.parse_intermixed_args(argv)
     spec = load_spec(args.experiment, args.overrides)
-    world = init_world(spec.train.device)
-    run_dir = from_main(world, claim_run_dir(spec) if world.is_main else None)
-    step = train(spec, run_dir, world)
+    with joined_world(spec.train.device) as world:
+        run_dir = from_main(world, claim_run_dir(spec) if world.is_main else None)
+        step = train(spec, run_dir, world)
     if world.is_main:
         print(f"trained {step} steps: {run_dir}")
     return 0

@@ -1,8 +1,12 @@
 """torchrun / DDP plumbing: gloo on CPU, nccl on GPU; one process without torchrun."""
 from __future__ import annotations
 
+import gc
 import os
+import traceback
+from contextlib import contextmanager
 from dataclasses import dataclass
+from typing import Iterator
 
 import torch
 import torch.distributed as dist
@@ -39,6 +43,23 @@ def init_world(device_name: str) -> World:
     if not dist.is_initialized():
         dist.init_process_group("nccl" if device.type == "cuda" else "gloo")
     return World(dist.get_rank(), dist.get_world_size(), device)
+
+
+@contextmanager
+def joined_world(device_name: str) -> Iterator[World]:
+    """`init_world`, then leave the process group however the block ends. A failed run's exception keeps its frames
+    (DDP, the step's graph) alive until interpreter shutdown, where freeing them beside gloo's threads could abort
+    the process (SIGABRT, "terminate called without an active exception") instead of exiting 1."""
+    world = init_world(device_name)
+    try:
+        yield world
+    except BaseException as err:
+        traceback.clear_frames(err.__traceback__)
+        gc.collect()
+        raise
+    finally:
+        if dist.is_initialized():
+            dist.destroy_process_group()
 
 
 def mean_across(world: World, value: torch.Tensor) -> torch.Tensor:
