@@ -10,15 +10,14 @@ and freq_ratio.csv.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Sequence
 
 import numpy as np
 from matplotlib.ticker import FixedLocator, NullLocator
 
 from analysis.seed_stats import Estimate, estimate, first_seen
-from analysis.io import InputError, Result, cli, load_results, out_dir, sweep_dir_parser, weighs_mls
-from analysis.style import announce, plt, write_figure_and_table
+from analysis.io import InputError, Result, cli, weighs_mls
+from analysis.style import plt, sweep_figure_main
 
 BASE_TICKS = [1, 2, 4, 8, 16, 24, 32, 64, 128]
 CSV_HEADER = ["task", "ratio", "results", "episodes", "success_rate", "success_se", "latency_mean_ms",
@@ -113,12 +112,7 @@ def csv_rows(pts: list[Point]) -> list[list[object]]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = sweep_dir_parser("python -m analysis.freq_ratio", __doc__).parse_args(argv)
-    sweep = Path(args.input)
-    pts = points(load_results(sweep))
-    out = out_dir(args.out, sweep)
-    announce(write_figure_and_table(figure(pts), out, "freq_ratio", "freq_ratio.csv", CSV_HEADER, csv_rows(pts)))
-    return 0
+    return sweep_figure_main("python -m analysis.freq_ratio", __doc__, argv, "freq_ratio", CSV_HEADER, points, figure, csv_rows)
 
 
 if __name__ == "__main__":

@@ -22,9 +22,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
 
-from analysis.io import InputError, Result, cli, load_json, load_results, out_dir, sweep_dir_parser
+from analysis.io import InputError, Result, cli, load_json
 from analysis.seed_stats import first_seen
-from analysis.style import announce, plt, write_figure_and_table
+from analysis.style import plt, sweep_figure_main
 
 MODES = ("fixed", "drift", "random")
 CSV_HEADER = ["label", "refresh", "task", "intervals", "episodes", "success_rate", "success_se", "flops_per_step",
@@ -148,12 +148,7 @@ def figure(pts: list[Point]) -> plt.Figure:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = sweep_dir_parser("python -m analysis.frontier", __doc__).parse_args(argv)
-    sweep = Path(args.input)
-    pts = points(load_results(sweep))
-    out = out_dir(args.out, sweep)
-    announce(write_figure_and_table(figure(pts), out, "frontier", "frontier.csv", CSV_HEADER, csv_rows(pts)))
-    return 0
+    return sweep_figure_main("python -m analysis.frontier", __doc__, argv, "frontier", CSV_HEADER, points, figure, csv_rows)
 
 
 if __name__ == "__main__":

@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Sequence
+from typing import Callable, Sequence
 
 import matplotlib
 
@@ -11,7 +11,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (re-exported: import plt from here, after Agg is set)
 from matplotlib.colors import LinearSegmentedColormap, Normalize  # noqa: E402
 
-from analysis.io import announce, write_csv  # noqa: E402, F401  (announce re-exported for the figure commands)
+from analysis.io import (announce, load_results, out_dir, sweep_dir_parser,  # noqa: E402, F401  (announce re-exported
+                         write_csv)  # for the figure commands)
 from unifs.atomic import atomic_path  # noqa: E402
 
 DEPTH_CMAP = LinearSegmentedColormap.from_list("depth", ["#1f5fbf", "#7b4fa8", "#d62728"])
@@ -47,3 +48,14 @@ def write_figure_and_table(fig: plt.Figure, out: Path, stem: str, table: str, he
                            rows: Sequence[Sequence[object]]) -> list[Path]:
     """The outputs of an analysis command: out/stem.png, out/stem.pdf and out/<table> (CSV)."""
     return save_figure(fig, out, stem) + [write_csv(out / table, header, rows)]
+
+
+def sweep_figure_main(prog: str, doc: str, argv: Sequence[str] | None, stem: str, header: Sequence[str],
+                      points: Callable, figure: Callable, csv_rows: Callable) -> int:
+    """The whole command of a sweep's one-figure analysis (`prog SWEEP_OUT [--out DIR]`): the points of the
+    sweep's results.csv, drawn to DIR/stem.png and .pdf with their table DIR/stem.csv."""
+    args = sweep_dir_parser(prog, doc).parse_args(argv)
+    sweep = Path(args.input)
+    pts = points(load_results(sweep))
+    announce(write_figure_and_table(figure(pts), out_dir(args.out, sweep), stem, f"{stem}.csv", header, csv_rows(pts)))
+    return 0
