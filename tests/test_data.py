@@ -348,3 +348,38 @@ def test_tasks_sampled_by_demos_or_balanced(tmp_path):
     assert abs(share["demos"] - 0.25) < 0.04 and abs(share["balanced"] - 0.5) < 0.04, share
     one = build_loader(files_spec("data.task_sampling=balanced"), [a]).sampler
     assert one.p is None  # one file: nothing to balance, the draws of a single-file run are unchanged
+
+
+def test_grasp_point_is_the_end_effector_at_the_first_close():
+    from unifs.data import grasp_point
+
+    actions = np.zeros((6, 7))
+    actions[:, 6] = [-1, -1, -1, 1, -1, 1]
+    proprio = np.arange(48, dtype=np.float32).reshape(6, 8)
+    np.testing.assert_array_equal(grasp_point(actions, proprio, "demo_0"), proprio[3, :3])
+    actions[:, 6] = -1
+    with pytest.raises(SpecError, match="demo_0: the gripper never closes.*train.grasp_aux_weight"):
+        grasp_point(actions, proprio, "demo_0")
+
+
+def test_loader_gives_each_trajectorys_scaled_grasp_point_when_asked(tmp_path):
+    from unifs.data import GraspTargets, build_loader
+
+    a, b = tmp_path / "a.hdf5", tmp_path / "b.hdf5"
+    eps = write_unifs(a, [12, 9], "lift the red cube") + write_unifs(b, [10, 14], "lift the blue cube", seed=3)
+    assert "grasp" not in build_loader(files_spec(), [a, b]).next_batch()  # off by default
+    loader = build_loader(files_spec("train.trajectories_per_batch=2", "train.grasp_aux_weight=0.5"), [a, b])
+    points = np.stack([e.obs["ee_pos"][np.flatnonzero(e.actions[:, 6] > 0)[0]] for e in eps])
+    np.testing.assert_allclose(loader.grasp.points, points, atol=1e-6)
+    for _ in range(3):
+        batch = loader.next_batch()
+        expected = (points[batch["demos"]] - points.mean(0)) / np.sqrt(points.var(0).sum())
+        np.testing.assert_allclose(batch["grasp"], expected, atol=1e-5)
+        assert batch["grasp"].dtype == np.float32
+        assert batch["grasp_counted"].all()
+    assert isinstance(loader.grasp, GraspTargets)
+    early = build_loader(files_spec("train.trajectories_per_batch=2", "train.grasp_aux_weight=0.5",
+                                    "train.grasp_aux_frames=3"), [a, b])
+    for _ in range(3):
+        batch = early.next_batch()
+        np.testing.assert_array_equal(batch["grasp_counted"], batch["indices"] < 3)

@@ -240,7 +240,7 @@ def test_a_whole_suite_trains_from_its_folder_each_sample_with_its_own_instructi
     state = json.loads(json.dumps(data.state_dict()))
     seen = set()
     for _ in range(4):
-        obs, _ = data.next_batch()
+        obs = data.next_batch().obs
         data.load_state_dict(state)
         batch = data.loader.next_batch()  # the same draw, with its trajectories' tasks
         state = data.state_dict()

@@ -537,3 +537,47 @@ def test_sincos_position_init_gives_every_patch_its_own_row_and_column_code():
     assert dino.position_embeddings[0, 0].abs().max() == 0  # the CLS slot
     torch.testing.assert_close(siglip.position_embedding.weight, sincos_2d(grid, 32))
     assert dino.position_embeddings.requires_grad  # an initialisation: still learned
+
+
+def test_grasp_head_adds_its_weighted_l1_and_its_gradient_reaches_the_instruction():
+    """train.grasp_aux_weight: the loss is the action loss plus weight x L1(prediction, grasp point)
+    at every position; the head's gradient reaches FiLM (the instruction's path into the image); at
+    weight 0 there is no head and the loss is the action loss alone."""
+    spec = micro_spec()
+    spec.model.instruction_film = True
+    spec.train.grasp_aux_weight = 0.5
+    spec.validate()
+    torch.manual_seed(0)
+    policy = build_policy(spec).train()
+    obs, target = temporal_batch(policy, b=2, k=4), torch.randn(2, 4, 8, 7)
+    grasp = torch.randn(2, 3)
+    loss, levels = policy.loss(obs, target, grasp=grasp)
+    state = policy.train_state(obs)
+    predicted = policy.grasp_prediction(state, (2, 4))
+    by_hand = (predicted - grasp[:, None]).abs().mean()
+    torch.testing.assert_close(levels["grasp"], by_hand)
+    action = torch.stack([levels[k] for k in levels if k.startswith("level_")]).mean()
+    torch.testing.assert_close(loss, action + 0.5 * by_hand)
+    policy.zero_grad()
+    levels["grasp"].backward()
+    assert all(m.weight.grad.abs().sum() > 0 for m in policy.film.maps.values())
+    counted = torch.tensor([[True, False, False, True], [False, False, False, False]])
+    _, only = policy.loss(obs, target, grasp=grasp, grasp_counted=counted)
+    error = (predicted - grasp[:, None]).abs().mean(-1)
+    torch.testing.assert_close(only["grasp"], (error[0, 0] + error[0, 3]) / 2)
+    _, none = policy.loss(obs, target, grasp=grasp, grasp_counted=torch.zeros(2, 4, dtype=torch.bool))
+    assert none["grasp"].item() == 0
+    with pytest.raises(ValueError, match="grasp head"):
+        policy.loss(obs, target)
+    plain = micro_policy()
+    assert plain.grasp_head is None and not any(k.startswith("grasp") for k in plain.state_dict())
+    loss0, levels0 = plain.loss(obs, target, grasp=grasp)
+    assert "grasp" not in levels0 and torch.equal(loss0, plain.loss(obs, target)[0])
+
+
+@pytest.mark.parametrize("key", ["grasp_aux_weight", "grasp_aux_frames"])
+def test_grasp_knobs_must_not_be_negative(key):
+    spec = micro_spec()
+    setattr(spec.train, key, -1)
+    with pytest.raises(SpecError, match=f"train.{key}=-1"):
+        spec.validate()

@@ -15,6 +15,7 @@ from test_config import SHIPPED_HASHES
 from unifs.collect import check_dataset, collector, dataset_paths, ensure_datasets
 from unifs.config import load_spec, training_hash
 from unifs.data import ActionNormalizer
+from unifs.data.files import open_files
 from unifs.envs import EpisodeSlot, make_env, protocol_of
 from unifs.errors import SpecError
 from unifs.evaluate.closed_loop import run_episode
@@ -211,3 +212,28 @@ def test_instruction_sensitivity_compares_the_suite_instructions_on_the_runs_own
     assert "instruction spread" in capsys.readouterr().out and report["film"] is None  # a run without FiLM
     with pytest.raises(SpecError, match="no demo is that long"):
         sensitivity_main([str(run_dir), "--frames", "100000"])
+
+
+def test_a_grasp_head_trains_on_the_suites_demos_and_the_check_reports_it(folder, tmp_path, capsys):
+    """train.grasp_aux_weight on genuine collected demos: every demo has a grasp point (the end effector
+    where the gripper first closes, on its named cube), the loss is logged, and the instruction check
+    reports the head's gaps per frame."""
+    from unifs.data import GraspTargets
+    from unifs.evaluate.instruction_sensitivity import main as sensitivity_main
+
+    spec = spec_for(folder, "train.steps=2", "train.log_every=1", "train.grasp_aux_weight=0.5",
+                    "train.grasp_aux_frames=4", f"run.dir={tmp_path / 'grasp'}")
+    run_dir = claim_run_dir(spec)
+    loop.train(spec, run_dir)
+    assert "grasp" in (run_dir / "train_log.csv").read_text().splitlines()[0].split(",")
+    with h5py.File(folder / "lift_red_demo.hdf5") as f:
+        demo = f["data/demo_0"]
+        close = int(np.flatnonzero(demo["actions"][:, 6] > 0)[0])
+        expected = demo["obs/ee_pos"][close]
+    files = open_files(dataset_paths(spec), spec.task.cameras, 0, 0)
+    np.testing.assert_allclose(GraspTargets.of(files).points[0], expected, atol=1e-6)
+    assert sensitivity_main([str(run_dir), "--demos", "1", "--frames", "0,2"]) == 0
+    report = json.loads((run_dir / "eval" / "train-h4-sensitivity" / "sensitivity.json").read_text())
+    assert all(row["grasp_to_instruction"] > 0 and row["grasp_to_frame"] > 0 and row["grasp_instruction_spread"] >= 0
+               for row in report["by_frame"].values())
+    assert "grasp head: spread over instructions" in capsys.readouterr().out

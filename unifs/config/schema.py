@@ -65,6 +65,15 @@ class TrainConfig:
         0.999, "exponential moving average of the weights, evaluated instead of the raw ones; decay per "
         "step, warmed up as min(ema_decay, (1 + step) / (10 + step)); 0 = off (evaluate the raw weights)",
     )
+    grasp_aux_weight: float = knob(
+        0.0, "weight of an auxiliary L1 loss: from every frame, a linear head on the last expert block's chunk "
+        "latent (mean over the chunk) predicts the trajectory's grasp point, where its gripper first closes "
+        "(unifs/data/grasp.py), against the action loss; 0 = off, no head", neutral=0.0,
+    )
+    grasp_aux_frames: int = knob(
+        0, "the grasp loss counts at each trajectory's first this many steps only, before the arm's motion shows "
+        "where it goes (in one scene, only the instruction tells it there); 0 = at every step", neutral=0,
+    )
     seed: int = knob(0, "seed of python, numpy and torch")
     device: str = knob("auto", "auto | cpu | cuda", training=False)
     processes: int = knob(
@@ -230,6 +239,12 @@ class Spec:
         if self.components.mls_weight != 1.0 and not (self.components.mls and self.components.mls_weight > 0):
             raise SpecError(f"components.mls_weight={self.components.mls_weight}: must be > 0, and needs components.mls "
                             "(0 would be MLS off: set components.mls=false)", "components.mls_weight")
+        if self.train.grasp_aux_frames < 0:
+            raise SpecError(f"train.grasp_aux_frames={self.train.grasp_aux_frames}: must be >= 0 (0 = every step)",
+                            "train.grasp_aux_frames")
+        if not self.train.grasp_aux_weight >= 0:
+            raise SpecError(f"train.grasp_aux_weight={self.train.grasp_aux_weight}: must be >= 0 (0 = off)",
+                            "train.grasp_aux_weight")
         if not 0.0 <= self.train.ema_decay < 1.0:
             raise SpecError(f"train.ema_decay={self.train.ema_decay}: must be in [0, 1)", "train.ema_decay")
         if self.eval.exec_horizon > self.model.chunk_size:

@@ -9,12 +9,13 @@ spec's demo file and collects it with the simulator when missing: unifs.collect.
 from .build import build_loader, load_normalizer
 from .dataset import DemoDataset
 from .files import DemoFiles
+from .grasp import GraspTargets, grasp_point
 from .layout import obs_key
 from .loader import TemporalBatchLoader, to_torch
 from .normalize import ActionNormalizer
 from .sampler import TemporalBatchSampler, temporal_indices
 
 __all__ = [
-    "ActionNormalizer", "DemoDataset", "DemoFiles", "TemporalBatchLoader", "TemporalBatchSampler", "build_loader",
-    "load_normalizer", "obs_key", "temporal_indices", "to_torch",
+    "ActionNormalizer", "DemoDataset", "DemoFiles", "GraspTargets", "TemporalBatchLoader", "TemporalBatchSampler", "build_loader",
+    "grasp_point", "load_normalizer", "obs_key", "temporal_indices", "to_torch",
 ]

@@ -10,6 +10,7 @@ from unifs.errors import SpecError
 
 from .dataset import DemoDataset
 from .files import DemoFiles, open_files
+from .grasp import GraspTargets
 from .layout import json_attr, open_demo_file
 from .loader import TemporalBatchLoader
 from .normalize import ActionNormalizer
@@ -49,7 +50,8 @@ def trajectory_weights(dataset: DemoDataset | DemoFiles, sampling: str) -> list[
 
 def build_loader(spec, paths: Paths, seed: int | None = None) -> TemporalBatchLoader:
     """Temporal-batch loader of `spec` over its demo file(s) `paths`: dataset (one file, or several as
-    one, each with its instruction), one normaliser over all of them, sampler (seeded by train.seed)."""
+    one, each with its instruction), one normaliser over all of them, sampler (seeded by train.seed), and
+    the trajectories' grasp points when train.grasp_aux_weight asks for them."""
     paths = as_paths(paths)
     if len(paths) == 1:
         ds = DemoDataset(paths[0], spec.task.cameras, spec.data.num_demos, spec.data.cache_images_mb)
@@ -59,5 +61,6 @@ def build_loader(spec, paths: Paths, seed: int | None = None) -> TemporalBatchLo
                                    spec.train.trajectories_per_batch, spec.train.seed if seed is None else seed,
                                    weights=trajectory_weights(ds, spec.data.task_sampling),
                                    early_steps=spec.data.early_steps, early_weight=spec.data.early_weight)
+    grasp = GraspTargets.of(ds, spec.train.grasp_aux_frames) if spec.train.grasp_aux_weight > 0 else None
     return TemporalBatchLoader(ds, sampler, load_normalizer(paths), spec.model.chunk_size, spec.data.shift_pixels,
-                               spec.data.clip_actions)
+                               spec.data.clip_actions, grasp)

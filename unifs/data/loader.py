@@ -7,6 +7,8 @@ instruction of each trajectory.
     batch["actions"]     float32 (B, K', chunk, 7), normalised
     batch["instruction"] list[str] (B), each trajectory's;  batch["tasks"] int64 (B,) its index in dataset.instructions
     batch["indices"]     int64   (B, K') step of each sample;  batch["demos"] int64 (B,)
+    batch["grasp"]       float32 (B, 3) each trajectory's grasp point, centred and scaled (only with `grasp`)
+    batch["grasp_counted"] bool  (B, K') the samples where that target counts (only with `grasp`)
 """
 from __future__ import annotations
 
@@ -17,13 +19,14 @@ import numpy as np
 from .augment import random_shift
 from .dataset import DemoDataset
 from .files import DemoFiles
+from .grasp import GraspTargets
 from .normalize import ActionNormalizer
 from .sampler import TemporalBatchSampler
 
 
 class TemporalBatchLoader:
     def __init__(self, dataset: DemoDataset | DemoFiles, sampler: TemporalBatchSampler, normalizer: ActionNormalizer,
-                 chunk_size: int, shift_pixels: int = 0, clip_actions: bool = True):
+                 chunk_size: int, shift_pixels: int = 0, clip_actions: bool = True, grasp: GraspTargets | None = None):
         if sampler.lengths != dataset.lengths:
             raise ValueError("the sampler was built for other trajectories than the dataset holds")
         self.dataset = dataset
@@ -32,6 +35,7 @@ class TemporalBatchLoader:
         self.chunk_size = chunk_size
         self.shift_pixels = shift_pixels
         self.clip_actions = clip_actions
+        self.grasp = grasp
 
     def next_batch(self, part: slice = slice(None)) -> dict[str, Any]:
         """The next batch; `part` keeps only some of its trajectories (one process's share of a global
@@ -44,7 +48,7 @@ class TemporalBatchLoader:
         ds = self.dataset
         chunks = np.stack([ds.chunks(d, s, self.chunk_size) for d, s in zip(demos, steps)])
         images = np.stack([ds.images(d, s) for d, s in zip(demos, steps)])
-        return {
+        batch = {
             "images": random_shift(images, offsets_rng, self.shift_pixels) if self.shift_pixels else images,
             "proprio": np.stack([ds.proprio(d, s) for d, s in zip(demos, steps)]),
             "actions": self.normalizer.normalize(chunks, clip=self.clip_actions),
@@ -53,6 +57,10 @@ class TemporalBatchLoader:
             "indices": steps.astype(np.int64),
             "demos": demos.astype(np.int64),
         }
+        if self.grasp is not None:
+            batch["grasp"] = self.grasp.normalized(demos)
+            batch["grasp_counted"] = self.grasp.counted(steps)
+        return batch
 
     def __iter__(self) -> Iterator[dict[str, Any]]:
         while True:

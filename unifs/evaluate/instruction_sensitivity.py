@@ -18,7 +18,9 @@ connected. With instruction FiLM, `film` says how far apart the instructions are
 reads them (see film_separation). `by_frame` splits it per frame index and adds, for task j's frame under task i's
 instruction (i != j), the gap of the action to task i's demo action (`to_instruction`) and to task
 j's (`to_frame`): a policy that reads the task off its own motion in the frame (behaviour cloning's
-copycat) is near task j's action wherever the demos have already parted ways. Writes
+copycat) is near task j's action wherever the demos have already parted ways. A policy with a grasp head
+(train.grasp_aux_weight) gets the same gaps for the head's grasp point (`grasp_*`, centred and scaled as in
+unifs/data/grasp.py): does the head find the named cube, or the one the arm already moves to? Writes
 RUN_DIR/eval/<label>-sensitivity/sensitivity.json (with eval.weights, that snapshot's step in the
 label), and prints the three numbers and each frame's.
 """
@@ -26,6 +28,7 @@ from __future__ import annotations
 
 import itertools
 import time
+from collections import defaultdict
 from pathlib import Path
 from typing import Sequence
 
@@ -37,6 +40,7 @@ from unifs.cli import run_main, spec_parser
 from unifs.collect import dataset_paths
 from unifs.config import Spec, training_hash
 from unifs.data.files import open_files
+from unifs.data.grasp import GraspTargets
 from unifs.errors import SpecError
 from unifs.evaluate.eval_spec import load_eval_spec
 from unifs.evaluate.runner import eval_label
@@ -44,14 +48,18 @@ from unifs.evaluate.weights import load_trained, weights_info
 from unifs.model.inputs import Observation
 
 
-def first_actions(policy, images: np.ndarray, proprio: np.ndarray, text_ids: torch.Tensor) -> np.ndarray:
-    """(len(text_ids), 3): the first action's position part of the last expert group, one frame, every text."""
+def first_actions(policy, images: np.ndarray, proprio: np.ndarray,
+                  text_ids: torch.Tensor) -> tuple[np.ndarray, np.ndarray | None]:
+    """(len(text_ids), 3): the first action's position part of the last expert group, one frame, every text;
+    and, for a policy with a grasp head (train.grasp_aux_weight), its (len(text_ids), 3) grasp points."""
     n = len(text_ids)
     obs = Observation(torch.from_numpy(images)[None, None].expand(n, 1, *images.shape),
                       torch.from_numpy(proprio)[None, None].expand(n, 1, -1), text_ids[:, None])
     with torch.no_grad():
-        chunks = policy.forward_train(obs, [1] * len(policy.intervals))
-    return chunks[-1][:, 0, 0, :3].numpy()
+        state = policy.train_state(obs, [1] * len(policy.intervals))
+        actions = policy.decoded(state, (n, 1))[-1][:, 0, 0, :3].numpy()
+        grasp = policy.grasp_prediction(state, (n, 1))[:, 0].numpy() if policy.grasp_head is not None else None
+    return actions, grasp
 
 
 def film_separation(policy, ids: torch.Tensor) -> dict | None:
@@ -82,15 +90,15 @@ SPREADS = ("instruction_spread", "empty_spread", "demo_spread")
 GAPS = (*SPREADS, "to_instruction", "to_frame")
 
 
-def add_gaps(row: dict[str, list[float]], acts: np.ndarray, targets: np.ndarray, j: int) -> None:
+def add_gaps(row: dict[str, list[float]], acts: np.ndarray, targets: np.ndarray, j: int, prefix: str = "") -> None:
     """Append one frame's gaps: `acts` (instructions + empty, 3) on task j's frame, `targets` (tasks, 3) the
-    tasks' demo actions at that frame."""
-    row["instruction_spread"].append(mean_pair_gap(acts[:-1]))
-    row["empty_spread"].append(float(np.abs(acts[:-1] - acts[-1]).mean()))
+    tasks' demo actions at that frame (prefix "grasp_": grasp points, the head's and the demos')."""
+    row[f"{prefix}instruction_spread"].append(mean_pair_gap(acts[:-1]))
+    row[f"{prefix}empty_spread"].append(float(np.abs(acts[:-1] - acts[-1]).mean()))
     for task in range(len(targets)):  # task j's frame under another task's instruction
         if task != j:
-            row["to_instruction"].append(float(np.abs(acts[task] - targets[task]).mean()))
-            row["to_frame"].append(float(np.abs(acts[task] - targets[j]).mean()))
+            row[f"{prefix}to_instruction"].append(float(np.abs(acts[task] - targets[task]).mean()))
+            row[f"{prefix}to_frame"].append(float(np.abs(acts[task] - targets[j]).mean()))
 
 
 def sensitivity(spec: Spec, run_dir: Path, demos: int, frames: list[int]) -> dict:
@@ -104,7 +112,8 @@ def sensitivity(spec: Spec, run_dir: Path, demos: int, frames: list[int]) -> dic
         ids = policy.tokenize([*texts, ""])  # the suite's instructions, then the empty one
         per_file, actions = files.demos_per_file(), files.actions
         first = np.cumsum([0, *per_file[:-1]])
-        by_frame = {t: {key: [] for key in GAPS} for t in frames}
+        grasps = GraspTargets.of(files) if policy.grasp_head is not None else None
+        by_frame = {t: defaultdict(list) for t in frames}
         for k in range(min(demos, *per_file)):
             trajectories = [int(first[f]) + k for f in range(len(per_file))]  # demo k of every file
             for t in frames:
@@ -115,16 +124,18 @@ def sensitivity(spec: Spec, run_dir: Path, demos: int, frames: list[int]) -> dic
                 row["demo_spread"].append(mean_pair_gap(targets))
                 for j, i in enumerate(trajectories):
                     step = np.array([t])
-                    acts = first_actions(policy, files.images(i, step)[0], files.proprio(i, step)[0], ids)
+                    acts, grasp = first_actions(policy, files.images(i, step)[0], files.proprio(i, step)[0], ids)
                     add_gaps(row, acts, targets, j)
+                    if grasps is not None:
+                        add_gaps(row, grasp, grasps.normalized(np.array(trajectories)), j, "grasp_")
     finally:
         files.close()
     rows = {t: row for t, row in by_frame.items() if row["demo_spread"]}
     if not rows:
         raise SpecError(f"--frames {frames}: no demo is that long", "--frames")
-    total = {key: [gap for row in rows.values() for gap in row[key]] for key in GAPS}
+    total = {key: [gap for row in rows.values() for gap in row.get(key, [])] for key in GAPS}
     return {**{key: float(np.mean(total[key])) for key in SPREADS}, "frames_per_file": len(total["demo_spread"]),
-            "by_frame": {str(t): {key: round(float(np.mean(v)), 4) for key, v in row.items() if key != "empty_spread"}
+            "by_frame": {str(t): {key: round(float(np.mean(v)), 4) for key, v in row.items() if not key.endswith("empty_spread")}
                          for t, row in rows.items()},
             "film": film_separation(policy, ids[:-1]), "instructions": texts, "demos": demos, "frames": frames}
 
@@ -159,6 +170,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"  frame {t}: instruction spread {row['instruction_spread']:.4f}, demos' {row['demo_spread']:.4f}; "
               f"under another task's instruction the action is {row['to_instruction']:.3f} from that task's demo, "
               f"{row['to_frame']:.3f} from the frame's own")
+        if "grasp_instruction_spread" in row:
+            print(f"    grasp head: spread over instructions {row['grasp_instruction_spread']:.4f}; under another task's "
+                  f"instruction {row['grasp_to_instruction']:.3f} from that task's grasp point, "
+                  f"{row['grasp_to_frame']:.3f} from the frame's own (centred and scaled, unifs/data/grasp.py)")
     return 0
 
 

@@ -43,9 +43,10 @@ class Unit:
 
 
 class UniFSPolicy(nn.Module):
-    def __init__(self, cfg: ModelConfig, lvi: bool, mls: bool, intervals: list[int], mls_weight: float = 1.0):
+    def __init__(self, cfg: ModelConfig, lvi: bool, mls: bool, intervals: list[int], mls_weight: float = 1.0,
+                 grasp_weight: float = 0.0):
         super().__init__()
-        self.cfg, self.mls, self.mls_weight = cfg, mls, mls_weight
+        self.cfg, self.mls, self.mls_weight, self.grasp_weight = cfg, mls, mls_weight, grasp_weight
         self.schedule = Schedule(cfg, lvi)
         self.intervals = self.schedule.check(intervals, "training intervals")
         self.tokenizer = build_tokenizer(cfg.llm.pretrained_dir, cfg.llm.max_text_tokens)
@@ -62,6 +63,8 @@ class UniFSPolicy(nn.Module):
             [lat.source == "llm" for lat in latents],
             cfg.chunk_size, cfg.action_dim, cfg.proprio_dim, cfg.dropout, cfg.expert.gate_init,
         )
+        # an auxiliary training head only (train.grasp_aux_weight); no unit reads it, so inference never runs it
+        self.grasp_head = nn.Linear(self.llm.width, 3) if grasp_weight > 0 else None
         self.units = self._units()
 
     # -- the computation graph -------------------------------------------------------------------
@@ -153,33 +156,61 @@ class UniFSPolicy(nn.Module):
         ones dense FFR keeps) and copies each result over its block: the same values and gradients
         (the positions dense throws away get no gradient), about 1 / n of the unit's FLOPs.
         """
+        return self.decoded(self.train_state(obs, intervals, sparse, phase), obs.leading_shape)
+
+    def train_state(self, obs: Observation, intervals: list[int] | None = None, sparse: bool = True,
+                    phase: int = 0) -> State:
+        """Every unit's output over the B*K' samples under FFR (forward_train's state, before decoding)."""
         if len(obs.leading_shape) != 2:
             raise ValueError(f"forward_train wants leading dims (B, K'), got {obs.leading_shape}")
         b, k = obs.leading_shape
         intervals = self.intervals if intervals is None else self.schedule.check(intervals)
         if sparse:
-            state = self.run(obs.flat(), call=lambda unit, s: run_at_block_starts(unit, s, b, k, intervals[unit.group], phase))
-        else:
-            state = self.run(obs.flat(), after=dense_ffr(b, k, intervals, phase))
-        return [self.expert.decode(state[f"expert.{i}"]).unflatten(0, (b, k)) for i in self.schedule.mls_ends]
+            return self.run(obs.flat(), call=lambda unit, s: run_at_block_starts(unit, s, b, k, intervals[unit.group], phase))
+        return self.run(obs.flat(), after=dense_ffr(b, k, intervals, phase))
+
+    def decoded(self, state: State, leading: tuple[int, int]) -> list[torch.Tensor]:
+        """One decoded chunk (B, K', T, D) per MLS group, from a train_state."""
+        return [self.expert.decode(state[f"expert.{i}"]).unflatten(0, leading) for i in self.schedule.mls_ends]
+
+    def grasp_prediction(self, state: State, leading: tuple[int, int]) -> torch.Tensor:
+        """(B, K', 3): the grasp point (centred and scaled: unifs.data.grasp) predicted from the last expert
+        block's chunk latent, averaged over the chunk."""
+        last = state[f"expert.{len(self.schedule.expert_latents) - 1}"]
+        return self.grasp_head(last.mean(dim=1)).unflatten(0, leading)
 
     def forward(self, obs: Observation) -> list[torch.Tensor]:
         return self.forward_train(obs)
 
     def loss(self, obs: Observation, target_chunks: torch.Tensor, intervals: list[int] | None = None,
-             sparse: bool = True, phase: int = 0) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+             sparse: bool = True, phase: int = 0, grasp: torch.Tensor | None = None,
+             grasp_counted: torch.Tensor | None = None) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         """L1 on normalised actions (B, K', T, D); MLS: mean over expert groups (each earlier group
-        weighted `mls_weight` against the last), else the last group."""
-        chunks = self.forward_train(obs, intervals, sparse, phase)
+        weighted `mls_weight` against the last), else the last group. With a grasp head, plus
+        `grasp_weight` times the L1 between its prediction and `grasp` (B, 3), each trajectory's point,
+        over the samples `grasp_counted` (B, K') marks (None: all of them; none marked: 0)."""
+        state = self.train_state(obs, intervals, sparse, phase)
+        chunks = self.decoded(state, obs.leading_shape)
         levels = {f"level_{i}": F.l1_loss(c, target_chunks) for i, c in enumerate(chunks)}
-        losses = torch.stack(list(levels.values()))
+        loss = self.action_loss(torch.stack(list(levels.values())))
+        if self.grasp_head is None:
+            return loss, levels
+        if grasp is None:
+            raise ValueError("this policy has a grasp head (train.grasp_aux_weight > 0): loss needs the batch's grasp points")
+        error = (self.grasp_prediction(state, obs.leading_shape) - grasp[:, None]).abs().mean(dim=-1)  # (B, K')
+        counted = torch.ones_like(error) if grasp_counted is None else grasp_counted.to(error.dtype)
+        levels["grasp"] = (error * counted).sum() / counted.sum().clamp(min=1)
+        return loss + self.grasp_weight * levels["grasp"], levels
+
+    def action_loss(self, losses: torch.Tensor) -> torch.Tensor:
+        """The action loss from each MLS group's L1 (`losses`, the last group's last)."""
         if not self.mls:
-            return losses[-1], levels
+            return losses[-1]
         if self.mls_weight == 1.0:  # the mean itself: runs trained before the weight existed reproduce bitwise
-            return losses.mean(), levels
+            return losses.mean()
         weights = torch.full_like(losses, self.mls_weight)
         weights[-1] = 1.0
-        return (weights * losses).sum() / weights.sum(), levels
+        return (weights * losses).sum() / weights.sum()
 
     @property
     def device(self) -> torch.device:
@@ -229,4 +260,5 @@ def pool_grid(tokens: torch.Tensor, cams: int, factor: int) -> torch.Tensor:
 def build_policy(spec) -> UniFSPolicy:
     """The policy of a resolved Spec: spec.model, spec.components, spec.training_intervals()."""
     c = spec.components
-    return UniFSPolicy(spec.model, lvi=c.lvi, mls=c.mls, intervals=spec.training_intervals(), mls_weight=c.mls_weight)
+    return UniFSPolicy(spec.model, lvi=c.lvi, mls=c.mls, intervals=spec.training_intervals(), mls_weight=c.mls_weight,
+                       grasp_weight=spec.train.grasp_aux_weight)

@@ -8,7 +8,7 @@ its own trajectory's instruction.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Callable
+from typing import Callable, NamedTuple
 
 import torch
 
@@ -20,6 +20,13 @@ from unifs.model.inputs import Observation
 from unifs.model.tokenizer import tokenised_alike
 from unifs.run_dirs import NORMALIZATION
 from unifs.train.distributed import World, barrier
+
+
+class TrainBatch(NamedTuple):
+    obs: Observation
+    actions: torch.Tensor  # (b, K', chunk, 7) normalised targets
+    grasp: torch.Tensor | None  # (b, 3) centred and scaled grasp points, with train.grasp_aux_weight > 0
+    grasp_counted: torch.Tensor | None  # (b, K') bool: the samples where they count (train.grasp_aux_frames)
 
 
 class TrainingData:
@@ -40,13 +47,15 @@ class TrainingData:
         self.device = world.device
         self.global_batch_size = spec.train.trajectories_per_batch * spec.data.samples_per_traj
 
-    def next_batch(self) -> tuple[Observation, torch.Tensor]:
+    def next_batch(self) -> TrainBatch:
         batch = self.loader.next_batch(self.part)
         b, k = batch["indices"].shape
         text_ids = self.text_ids[torch.from_numpy(batch["tasks"])]  # (b, L)
         obs = Observation(torch.from_numpy(batch["images"]), torch.from_numpy(batch["proprio"]),
                           text_ids[:, None].expand(b, k, -1).contiguous())
-        return obs.to(self.device), torch.from_numpy(batch["actions"]).to(self.device)
+        grasp, counted = (torch.from_numpy(batch[key]).to(self.device) if key in batch else None
+                          for key in ("grasp", "grasp_counted"))
+        return TrainBatch(obs.to(self.device), torch.from_numpy(batch["actions"]).to(self.device), grasp, counted)
 
     def state_dict(self) -> dict:
         return self.loader.state_dict()

@@ -35,8 +35,9 @@ class LossOf(nn.Module):
         super().__init__()
         self.policy, self.sparse_ffr = policy, sparse_ffr
 
-    def forward(self, obs, targets, intervals: list[int], phase: int = 0):
-        return self.policy.loss(obs, targets, intervals, sparse=self.sparse_ffr, phase=phase)
+    def forward(self, obs, targets, intervals: list[int], phase: int = 0, grasp=None, grasp_counted=None):
+        return self.policy.loss(obs, targets, intervals, sparse=self.sparse_ffr, phase=phase, grasp=grasp,
+                                grasp_counted=grasp_counted)
 
 
 def ffr_phase(spec: Spec, step: int, intervals: list[int]) -> int:
@@ -139,9 +140,9 @@ def train_unlocked(spec: Spec, run_dir: Path, world: World) -> int:
 
 def train_step(module, opt, sched, data: "TrainingData", intervals: list[int], phase: int, spec: Spec,
                world: World) -> tuple[float, dict[str, float]]:
-    obs, targets = data.next_batch()
+    batch = data.next_batch()
     with torch.autocast("cuda", dtype=torch.bfloat16, enabled=world.device.type == "cuda"):  # fp32 on CPU: faster there
-        loss, levels = module(obs, targets, intervals, phase)
+        loss, levels = module(batch.obs, batch.actions, intervals, phase, batch.grasp, batch.grasp_counted)
     # the mean over processes is non-finite wherever one process's loss is: all of them stop together
     # (a process that stopped alone would leave the others waiting in the gradient all-reduce)
     loss_value = mean_across(world, loss.detach()).item()
