@@ -1,0 +1,25 @@
+# UniFS on lift_colors: the FiLM recipe (experiments/unifs_lift_colors_film.yaml: instruction FiLM, the demos' first
+# 4 steps drawn 8 times as often, 14000 steps) plus a grasp-point target: a head on the last expert latent predicts
+# where the demo's gripper first closes (the named cube), counted at each demo's first 4 steps, before the arm's
+# motion shows where it goes (docs/training.md; docs/benchmarks.md, "lift_colors: a grasp-point target").
+# At training seed 1, where the FiLM recipe got 38.7 %, it got 88.7 ± 1.8 % of 300 fresh episodes (2026-12-22).
+#   python -m unifs.run experiments/unifs_lift_colors_grasp.yaml collect.workers=2 eval.workers=2
+#   python -m unifs.evaluate.instruction_sensitivity runs/<training hash>   # the grasp head's gaps per frame
+defaults:
+  - model: tiny
+  - task: lift_colors
+  - schedule: ratio_16x
+model:
+  instruction_film: true
+data:
+  early_steps: 4
+  early_weight: 8.0
+components:
+  fsa: true
+  lvi: true
+  mls: true
+train:
+  steps: 14000
+  grasp_aux_weight: 1.0
+  grasp_aux_frames: 4
+  snapshot_every: 2000  # for the learning curve: python -m unifs.evaluate.snapshots RUN_DIR
