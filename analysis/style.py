@@ -11,8 +11,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (re-exported: import plt from here, after Agg is set)
 from matplotlib.colors import LinearSegmentedColormap, Normalize  # noqa: E402
 
-from analysis.io import (announce, load_results, out_dir, sweep_dir_parser,  # noqa: E402, F401  (announce re-exported
-                         write_csv)  # for the figure commands)
+# announce is re-exported for the figure commands
+from analysis.io import announce, load_results, out_dir, sweep_dir_parser, write_csv  # noqa: E402, F401
 from unifs.atomic import atomic_path  # noqa: E402
 
 DEPTH_CMAP = LinearSegmentedColormap.from_list("depth", ["#1f5fbf", "#7b4fa8", "#d62728"])

@@ -116,6 +116,7 @@ def sensitivity(spec: Spec, run_dir: Path, demos: int, frames: list[int]) -> dic
         by_frame = {t: defaultdict(list) for t in frames}
         for k in range(min(demos, *per_file)):
             trajectories = [int(first[f]) + k for f in range(len(per_file))]  # demo k of every file
+            grasp_targets = grasps.normalized(np.array(trajectories)) if grasps is not None else None
             for t in frames:
                 if any(t >= files.lengths[i] for i in trajectories):
                     continue
@@ -126,8 +127,8 @@ def sensitivity(spec: Spec, run_dir: Path, demos: int, frames: list[int]) -> dic
                     step = np.array([t])
                     acts, grasp = first_actions(policy, files.images(i, step)[0], files.proprio(i, step)[0], ids)
                     add_gaps(row, acts, targets, j)
-                    if grasps is not None:
-                        add_gaps(row, grasp, grasps.normalized(np.array(trajectories)), j, "grasp_")
+                    if grasp_targets is not None:
+                        add_gaps(row, grasp, grasp_targets, j, "grasp_")
     finally:
         files.close()
     rows = {t: row for t, row in by_frame.items() if row["demo_spread"]}
