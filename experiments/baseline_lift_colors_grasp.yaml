@@ -1,0 +1,23 @@
+# The baseline (no FSA, no LVI, no MLS: experiments/baseline.yaml) with the levers of
+# experiments/unifs_lift_colors_grasp.yaml: instruction FiLM, every demo's first 4 steps drawn 8 times as often,
+# and the grasp-point target counted at each demo's first 4 steps; 14000 steps. The paired comparison for that
+# recipe. Every layer at every position: ≈ 2.1 - 2.9 steps/s on the 2 cores, so 80 - 110 min.
+#   python -m unifs.run experiments/baseline_lift_colors_grasp.yaml collect.workers=2 eval.workers=2
+defaults:
+  - model: tiny
+  - task: lift_colors
+  - schedule: ratio_16x
+model:
+  instruction_film: true
+data:
+  early_steps: 4
+  early_weight: 8.0
+components:
+  fsa: false
+  lvi: false
+  mls: false
+train:
+  steps: 14000
+  grasp_aux_weight: 1.0
+  grasp_aux_frames: 4
+  snapshot_every: 2000  # for the learning curve: python -m unifs.evaluate.snapshots RUN_DIR
