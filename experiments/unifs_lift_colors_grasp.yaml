@@ -2,7 +2,8 @@
 # 4 steps drawn 8 times as often, 14000 steps) plus a grasp-point target: a head on the last expert latent predicts
 # where the demo's gripper first closes (the named cube), counted at each demo's first 4 steps, before the arm's
 # motion shows where it goes (docs/training.md; docs/benchmarks.md, "lift_colors: a grasp-point target").
-# At training seed 1, where the FiLM recipe got 38.7 %, it got 88.7 ± 1.8 % of 300 fresh episodes (2026-12-22).
+# At training seeds 0, 1 and 2 it got 61.3, 88.7 and 84.3 % of 300 fresh episodes each, 78.1 ± 8.5 % over the three
+# (the FiLM recipe alone: 47.8 ± 12.6 %), measured 2026-12-22.
 #   python -m unifs.run experiments/unifs_lift_colors_grasp.yaml collect.workers=2 eval.workers=2
 #   python -m unifs.evaluate.instruction_sensitivity runs/<training hash>   # the grasp head's gaps per frame
 defaults:
