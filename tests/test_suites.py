@@ -237,3 +237,31 @@ def test_a_grasp_head_trains_on_the_suites_demos_and_the_check_reports_it(folder
     assert all(row["grasp_to_instruction"] > 0 and row["grasp_to_frame"] > 0 and row["grasp_instruction_spread"] >= 0
                for row in report["by_frame"].values())
     assert "grasp head: spread over instructions" in capsys.readouterr().out
+
+
+def test_the_grasp_check_scales_by_the_demos_the_run_trained_on(folder, tmp_path):
+    """With data.num_demos, a file's later demos are not trained on, so they must not move the grasp points'
+    centre and scale by which the check measures the head's gaps: here each file gets a second demo whose
+    grasp point lies 5 cm off, and a run on its first demo only is checked with the training's statistics."""
+    import shutil
+
+    from unifs.data.build import build_loader
+    from unifs.evaluate.instruction_sensitivity import main as sensitivity_main
+
+    padded = tmp_path / "lift_colors"
+    shutil.copytree(folder, padded)
+    for c in COLOURS:
+        with h5py.File(padded / f"lift_{c}_demo.hdf5", "r+") as f:
+            f.copy("data/demo_0", "data/demo_1")
+            f["data/demo_1/obs/ee_pos"][...] = f["data/demo_1/obs/ee_pos"][()] + np.float32([0.05, 0.0, 0.0])
+    spec = spec_for(padded, "data.num_demos=1", "train.steps=2", "train.grasp_aux_weight=0.5",
+                    f"run.dir={tmp_path / 'first_demos'}")
+    run_dir = claim_run_dir(spec)
+    loop.train(spec, run_dir)
+    trained = build_loader(spec, dataset_paths(spec)).grasp
+    assert sensitivity_main([str(run_dir), "--demos", "1", "--frames", "0"]) == 0
+    scaling = json.loads((run_dir / "eval" / "train-h4-sensitivity" / "sensitivity.json").read_text())["grasp_scaling"]
+    assert scaling["scale"] == pytest.approx(trained.scale, abs=1e-6) and scaling["scale"] > 0
+    np.testing.assert_allclose(scaling["mean"], trained.mean, atol=1e-6)
+    everything = build_loader(load_spec(run_dir, ["data.num_demos=0"]), dataset_paths(spec)).grasp
+    assert abs(everything.mean[0] - trained.mean[0]) > 0.02  # the padded demos would have moved it

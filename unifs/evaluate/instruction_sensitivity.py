@@ -20,7 +20,8 @@ instruction (i != j), the gap of the action to task i's demo action (`to_instruc
 j's (`to_frame`): a policy that reads the task off its own motion in the frame (behaviour cloning's
 copycat) is near task j's action wherever the demos have already parted ways. A policy with a grasp head
 (train.grasp_aux_weight) gets the same gaps for the head's grasp point (`grasp_*`, centred and scaled as in
-unifs/data/grasp.py): does the head find the named cube, or the one the arm already moves to? Writes
+unifs/data/grasp.py, by the statistics of the demos it trained on: `grasp_scaling`): does the head find the
+named cube, or the one the arm already moves to? Writes
 RUN_DIR/eval/<label>-sensitivity/sensitivity.json (with eval.weights, that snapshot's step in the
 label), and prints the three numbers and each frame's.
 """
@@ -103,7 +104,7 @@ def add_gaps(row: dict[str, list[float]], acts: np.ndarray, targets: np.ndarray,
 
 def sensitivity(spec: Spec, run_dir: Path, demos: int, frames: list[int]) -> dict:
     policy, normalizer = load_trained(spec, run_dir, torch.device("cpu"))
-    files = open_files(dataset_paths(spec), spec.task.cameras, 0, 0)
+    files = open_files(dataset_paths(spec), spec.task.cameras, spec.data.num_demos, 0)  # the demos it trained on
     try:
         texts = files.instructions
         if len(texts) < 2:
@@ -138,7 +139,8 @@ def sensitivity(spec: Spec, run_dir: Path, demos: int, frames: list[int]) -> dic
     return {**{key: float(np.mean(total[key])) for key in SPREADS}, "frames_per_file": len(total["demo_spread"]),
             "by_frame": {str(t): {key: round(float(np.mean(v)), 4) for key, v in row.items() if not key.endswith("empty_spread")}
                          for t, row in rows.items()},
-            "film": film_separation(policy, ids[:-1]), "instructions": texts, "demos": demos, "frames": frames}
+            "film": film_separation(policy, ids[:-1]), "instructions": texts, "demos": demos, "frames": frames,
+            "grasp_scaling": None if grasps is None else {"mean": grasps.mean.round(6).tolist(), "scale": round(grasps.scale, 6)}}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
