@@ -205,6 +205,21 @@ def test_analysis_follows_what_the_rows_vary(monkeypatch, tmp_path):
     assert ran == ["analysis.frontier", "analysis.paired"]  # drift rows are no ratio: no frequency-ratio curve
 
 
+def test_a_failed_analysis_is_named_and_returned(monkeypatch, tmp_path, capsys):
+    """An analysis that exits non-zero is reported with its rerun command, so the sweep can exit 1."""
+    from unifs.sweep import __main__ as sweep_main
+
+    monkeypatch.setattr(sweep_main.subprocess, "run",
+                        lambda cmd, **kw: type("P", (), {"returncode": 0 if cmd[2] == "analysis.paired" else 2,
+                                                         "stderr": "results.csv: no column 'ratio'"})())
+    rows = [{"row": r, "task": "lift", "train_seed": 0, "fsa": f, "lvi": f, "mls": f, "ratio": 16,
+             "mls_weight": 1.0, "ffr_phase": "zero"} for r, f in (("baseline", "false"), ("UniFS", "true"))]
+    assert sweep_main.run_analysis(tmp_path, rows) == ["analysis.ablation_table"]
+    err = capsys.readouterr().err
+    assert "analysis.ablation_table FAILED (exit 2): results.csv: no column 'ratio'" in err
+    assert f"python -m analysis.ablation_table {tmp_path}" in err
+
+
 def test_jobs_ended_by_ctrl_c_or_sigterm_are_stopped_others_failed(tmp_path):
     from unifs.sweep.__main__ import outcome
 

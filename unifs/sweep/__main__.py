@@ -67,8 +67,8 @@ def outcome(job: Job, rc: int) -> str:
     return f"FAILED (exit {rc}), log: {job.log}"
 
 
-def run_analysis(out_dir: Path, rows: list[dict]) -> None:
-    """The sweep's tables and plots, where the results have what they need."""
+def run_analysis(out_dir: Path, rows: list[dict]) -> list[str]:
+    """The sweep's tables and plots, where the results have what they need; returns the analyses that failed."""
     commands = []
     cells = [(r["row"], r["task"], r["train_seed"]) for r in rows]
     components = {(r["fsa"], r["lvi"], r["mls"], r["mls_weight"], r["ffr_phase"]) for r in rows}
@@ -81,10 +81,14 @@ def run_analysis(out_dir: Path, rows: list[dict]) -> None:
         commands.append("analysis.frontier")
     if len(rows) > len({(r["task"], r["train_seed"]) for r in rows}):  # rows to compare on the same episodes
         commands.append("analysis.paired")
+    failed = []
     for module in commands:
         proc = subprocess.run([sys.executable, "-m", module, str(out_dir)], capture_output=True, text=True)
         if proc.returncode != 0:
-            print(f"warning: {module} failed: {proc.stderr.strip()}", file=sys.stderr)
+            print(f"{module} FAILED (exit {proc.returncode}): {proc.stderr.strip()}\n"
+                  f"  rerun it alone: python -m {module} {out_dir}", file=sys.stderr)
+            failed.append(module)
+    return failed
 
 
 def planned_parallel(sweep, args: argparse.Namespace) -> int:
@@ -128,7 +132,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         launcher.run([j for j in evals if not j.done and j.needs not in failed_hashes], progress)
     finally:  # a stopped sweep still writes the rows evaluated so far
         rows = write_results(out_dir, planned)
-    run_analysis(out_dir, rows)
+    failed_analyses = run_analysis(out_dir, rows)
     skipped = sum(1 for j in evals if not j.done and j.needs in failed_hashes)
     print(f"results: {out_dir / 'results.csv'} ({len(rows)} of {len(planned)} rows); "
           f"this run took {(time.time() - started) / 60:.1f} min")
@@ -137,7 +141,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         for j in progress.failed:
             print(f"  {j.kind} {j.name}: see {j.log}", file=sys.stderr)
         return 1
-    return 0
+    return 1 if failed_analyses else 0  # results.csv is complete; the failed analysis is named above
 
 
 if __name__ == "__main__":
