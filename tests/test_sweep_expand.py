@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from subprocess import CompletedProcess
 
 import pytest
 import yaml
@@ -176,16 +177,19 @@ def test_progress_eta_times_each_kind_by_its_own_jobs(capsys):
     assert "ETA for the rest 2.0 min + 1 train not yet timed" in capsys.readouterr().out
 
 
+def row(label, fsa, ratio, mls_weight=1.0, ffr_phase="zero"):
+    """One row of results.csv, as run_analysis reads it."""
+    return {"row": label, "task": "lift", "train_seed": 0, "fsa": fsa, "lvi": fsa, "mls": fsa, "ratio": ratio,
+            "mls_weight": mls_weight, "ffr_phase": ffr_phase}
+
+
 def test_analysis_follows_what_the_rows_vary(monkeypatch, tmp_path):
     """An ablation table only where rows differ in components; the frequency-ratio curve where only ratios do."""
     from unifs.sweep import __main__ as sweep_main
 
     ran = []
-    monkeypatch.setattr(sweep_main.subprocess, "run", lambda cmd, **kw: ran.append(cmd[2]) or type("P", (), {"returncode": 0})())
+    monkeypatch.setattr(sweep_main.subprocess, "run", lambda cmd, **kw: ran.append(cmd[2]) or CompletedProcess(cmd, 0))
 
-    def row(label, fsa, ratio, mls_weight=1.0, ffr_phase="zero"):
-        return {"row": label, "task": "lift", "train_seed": 0, "fsa": fsa, "lvi": fsa, "mls": fsa, "ratio": ratio,
-                "mls_weight": mls_weight, "ffr_phase": ffr_phase}
 
     sweep_main.run_analysis(tmp_path, [row(f"{r}x", "true", r) for r in (1, 2, 4)])  # freq_ratio: one training
     assert ran == ["analysis.freq_ratio", "analysis.paired"]
@@ -209,11 +213,9 @@ def test_a_failed_analysis_is_named_and_returned(monkeypatch, tmp_path, capsys):
     """An analysis that exits non-zero is reported with its rerun command, so the sweep can exit 1."""
     from unifs.sweep import __main__ as sweep_main
 
-    monkeypatch.setattr(sweep_main.subprocess, "run",
-                        lambda cmd, **kw: type("P", (), {"returncode": 0 if cmd[2] == "analysis.paired" else 2,
-                                                         "stderr": "results.csv: no column 'ratio'"})())
-    rows = [{"row": r, "task": "lift", "train_seed": 0, "fsa": f, "lvi": f, "mls": f, "ratio": 16,
-             "mls_weight": 1.0, "ffr_phase": "zero"} for r, f in (("baseline", "false"), ("UniFS", "true"))]
+    monkeypatch.setattr(sweep_main.subprocess, "run", lambda cmd, **kw: CompletedProcess(
+        cmd, 0 if cmd[2] == "analysis.paired" else 2, stderr="results.csv: no column 'ratio'"))
+    rows = [row("baseline", "false", 16), row("UniFS", "true", 16)]
     assert sweep_main.run_analysis(tmp_path, rows) == ["analysis.ablation_table"]
     err = capsys.readouterr().err
     assert "analysis.ablation_table FAILED (exit 2): results.csv: no column 'ratio'" in err
