@@ -1,8 +1,5 @@
 # Baseline (VLA-Adapter-style, temporal batches): no FSA, no LVI, no MLS; every layer runs every step.
-defaults:
-  - model: tiny
-  - task: lift
-  - schedule: ratio_16x
+base: unifs.yaml
 components:
   fsa: false
   lvi: false

@@ -4,19 +4,8 @@
 # and sampled FFR phases are UniFS's own levers; the baseline has no slow group to weight or phase).
 # Every layer at every position: ≈ 2.4 - 2.9 steps/s on the 2 cores, so 80 - 97 min.
 #   python -m unifs.run experiments/baseline_lift_colors_film.yaml collect.workers=2 eval.workers=2
-defaults:
-  - model: tiny
-  - task: lift_colors
-  - schedule: ratio_16x
-model:
-  instruction_film: true
-data:
-  early_steps: 4
-  early_weight: 8.0
+base: unifs_lift_colors_film.yaml
 components:
   fsa: false
   lvi: false
   mls: false
-train:
-  steps: 14000
-  snapshot_every: 2000  # for the learning curve: python -m unifs.evaluate.snapshots RUN_DIR

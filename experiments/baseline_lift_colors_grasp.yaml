@@ -4,21 +4,8 @@
 # recipe. Every layer at every position: 2.43 steps/s alone on the 2 cores, 95.8 min; 93.0 % of 300 fresh episodes
 # and 92.7 % instruction following, measured 2026-12-22 (docs/benchmarks.md, "the grasp recipe's baseline").
 #   python -m unifs.run experiments/baseline_lift_colors_grasp.yaml collect.workers=2 eval.workers=2
-defaults:
-  - model: tiny
-  - task: lift_colors
-  - schedule: ratio_16x
-model:
-  instruction_film: true
-data:
-  early_steps: 4
-  early_weight: 8.0
+base: unifs_lift_colors_grasp.yaml
 components:
   fsa: false
   lvi: false
   mls: false
-train:
-  steps: 14000
-  grasp_aux_weight: 1.0
-  grasp_aux_frames: 4
-  snapshot_every: 2000  # for the learning curve: python -m unifs.evaluate.snapshots RUN_DIR

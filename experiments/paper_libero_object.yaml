@@ -2,6 +2,7 @@
 # docs/method.md §2 model (DINOv2-L/14 + SigLIP so400m/14 -> Qwen2.5-0.5B, 24 latents, 24 expert blocks),
 # 5 groups at intervals [1, 2, 4, 8, 16], W_max = 128, K' = 16 samples of one trajectory per GPU on
 # 4 GPUs (global batch 64 = 4 trajectories), AdamW at a constant 1e-5, chunks of 8 executed 8 steps.
+# It builds on experiments/paper_libero_spatial.yaml (`base:`); only the suite differs.
 #
 #   make install-libero
 #   torchrun --nproc_per_node=4 -m unifs.train experiments/paper_libero_object.yaml \
@@ -16,26 +17,6 @@
 # data.folder holds the suite's 10 demo files as LIBERO distributes them (<task name>_demo.hdf5), one
 # policy trains on all of them, each file with its own instruction (docs/tasks.md, "Suites"); add
 # data.task_sampling=balanced to draw every task equally often instead of in proportion to its demos.
+base: paper_libero_spatial.yaml
 defaults:
-  - model: paper
   - task: libero_object
-  - schedule: ratio_16x
-components:
-  fsa: true
-  lvi: true
-  mls: true
-data:
-  window: 128
-  samples_per_traj: 16
-train:
-  processes: 4
-  trajectories_per_batch: 4
-  lr: 1.0e-5
-  lr_schedule: constant
-  warmup_steps: 0
-  ema_decay: 0.0  # the paper evaluates the trained weights themselves
-  steps: 150000  # not stated in the paper: set it for your budget (train.snapshot_every=N gives a learning curve)
-  checkpoint_every: 5000
-  log_every: 100
-eval:
-  exec_horizon: 8

@@ -6,14 +6,9 @@
 # otherwise the CPU default's recipe (experiments/unifs.yaml).
 #   python -m unifs.run experiments/unifs_lift_colors.yaml collect.workers=2 eval.workers=2
 #   python -m unifs.evaluate.instructions runs/<training hash> eval.workers=2
+base: unifs.yaml
 defaults:
-  - model: tiny
   - task: lift_colors
-  - schedule: ratio_16x
-components:
-  fsa: true
-  lvi: true
-  mls: true
 train:
   steps: 14000
   snapshot_every: 2000  # for the learning curve: python -m unifs.evaluate.snapshots RUN_DIR

@@ -6,19 +6,9 @@
 # 25.7 % without the two levers (docs/benchmarks.md).
 #   python -m unifs.run experiments/unifs_lift_colors_film.yaml collect.workers=2 eval.workers=2
 #   python -m unifs.evaluate.instruction_sensitivity runs/<training hash> --frames 0,1,2,4,8
-defaults:
-  - model: tiny
-  - task: lift_colors
-  - schedule: ratio_16x
+base: unifs_lift_colors.yaml
 model:
   instruction_film: true
 data:
   early_steps: 4
   early_weight: 8.0
-components:
-  fsa: true
-  lvi: true
-  mls: true
-train:
-  steps: 14000
-  snapshot_every: 2000  # for the learning curve: python -m unifs.evaluate.snapshots RUN_DIR

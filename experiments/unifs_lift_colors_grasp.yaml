@@ -8,21 +8,7 @@
 # With make run's Lift levers (experiments/unifs_lift_colors_grasp_w01_phase.yaml): 95.7, 24.7 and 98.3 % (2026-12-23).
 #   python -m unifs.run experiments/unifs_lift_colors_grasp.yaml collect.workers=2 eval.workers=2
 #   python -m unifs.evaluate.instruction_sensitivity runs/<training hash>   # the grasp head's gaps per frame
-defaults:
-  - model: tiny
-  - task: lift_colors
-  - schedule: ratio_16x
-model:
-  instruction_film: true
-data:
-  early_steps: 4
-  early_weight: 8.0
-components:
-  fsa: true
-  lvi: true
-  mls: true
+base: unifs_lift_colors_film.yaml
 train:
-  steps: 14000
   grasp_aux_weight: 1.0
   grasp_aux_frames: 4
-  snapshot_every: 2000  # for the learning curve: python -m unifs.evaluate.snapshots RUN_DIR

@@ -7,23 +7,8 @@
 # docs/benchmarks.md, "lift_colors: make run's Lift levers on the grasp recipe"). Its baseline:
 # experiments/baseline_lift_colors_grasp.yaml (the levers need MLS and FFR, which the baseline has not).
 #   python -m unifs.run experiments/unifs_lift_colors_grasp_w01_phase.yaml collect.workers=2 eval.workers=2
-defaults:
-  - model: tiny
-  - task: lift_colors
-  - schedule: ratio_16x
-model:
-  instruction_film: true
-data:
-  early_steps: 4
-  early_weight: 8.0
+base: unifs_lift_colors_grasp.yaml
 components:
-  fsa: true
-  lvi: true
-  mls: true
   mls_weight: 0.1
 train:
-  steps: 14000
   ffr_phase: sampled
-  grasp_aux_weight: 1.0
-  grasp_aux_frames: 4
-  snapshot_every: 2000  # for the learning curve: python -m unifs.evaluate.snapshots RUN_DIR

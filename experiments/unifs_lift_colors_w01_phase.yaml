@@ -5,21 +5,8 @@
 # episodes (chance 33.3 %), against the FiLM recipe's 72.7 % (one training each; the levers' share in the gap is not
 # established: docs/benchmarks.md, "lift_colors: make run's Lift levers on the suite").
 #   python -m unifs.run experiments/unifs_lift_colors_w01_phase.yaml collect.workers=2 eval.workers=2
-defaults:
-  - model: tiny
-  - task: lift_colors
-  - schedule: ratio_16x
-model:
-  instruction_film: true
-data:
-  early_steps: 4
-  early_weight: 8.0
+base: unifs_lift_colors_film.yaml
 components:
-  fsa: true
-  lvi: true
-  mls: true
   mls_weight: 0.1
 train:
-  steps: 14000
   ffr_phase: sampled
-  snapshot_every: 2000  # for the learning curve: python -m unifs.evaluate.snapshots RUN_DIR

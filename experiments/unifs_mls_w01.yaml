@@ -6,14 +6,6 @@
 # (docs/benchmarks.md, "MLS is what makes UniFS trail its baseline"); `make run` (seed 0, 2 threads)
 # 92 of 170000 - 170099 after 35.4 min of training. 8000 steps, the computation per step of unifs.yaml.
 #   make run EXP=unifs_mls_w01
-defaults:
-  - model: tiny
-  - task: lift
-  - schedule: ratio_16x
+base: unifs.yaml
 components:
-  fsa: true
-  lvi: true
-  mls: true
   mls_weight: 0.1
-train:
-  snapshot_every: 1000

@@ -5,15 +5,6 @@
 # and 93 of the fresh Lift episodes 190000 - 190099, and 93, 92 and 91 of 170000 - 170099 where the
 # recipe without phases solved 92, 83 and 91 (docs/benchmarks.md, "Sampled FFR phases").
 #   make run
-defaults:
-  - model: tiny
-  - task: lift
-  - schedule: ratio_16x
-components:
-  fsa: true
-  lvi: true
-  mls: true
-  mls_weight: 0.1
+base: unifs_mls_w01.yaml
 train:
   ffr_phase: sampled
-  snapshot_every: 1000

@@ -80,6 +80,46 @@ def test_a_group_the_spec_does_not_list_applies_on_top_of_its_keys(exp, tmp_path
     assert load_spec(resolved, ["task=stack"]).task.name == "stack"  # a saved run's spec lists no defaults
 
 
+def test_a_base_composes_first_and_the_spec_switches_its_groups_and_keys(exp):
+    write(exp / "root.yaml", {"defaults": [{"model": "tiny"}, {"train": "short"}],
+                              "train": {"lr": 0.3, "warmup_steps": 7}, "data": {"window": 32}})
+    write(exp / "mid.yaml", {"base": "root.yaml", "train": {"warmup_steps": 3}})
+    leaf = write(exp / "leaf.yaml", {"base": "mid.yaml", "defaults": [{"model": "wide"}, {"train": "long"}],
+                                     "data": {"window": 48}})
+    spec, prov, _ = load_with_provenance(leaf)
+    assert spec.model.llm.hidden_size == 256 and spec.model.latents == ["llm.0", "llm.3"]  # switched in place
+    assert spec.train.steps == 999  # the leaf's group choice replaced the root's
+    assert (spec.train.lr, spec.train.warmup_steps, spec.data.window) == (0.3, 3, 48)  # own keys, the base's first
+    assert prov.source_of(("train", "lr")).endswith("root.yaml")
+    assert prov.source_of(("train", "warmup_steps")).endswith("mid.yaml")
+    assert spec.run.name == "leaf"
+    assert training_hash(spec) == training_hash(load_spec(exp / "root.yaml", ["model=wide", "train=long",
+                                                                           "train.warmup_steps=3", "data.window=48"]))
+
+
+@pytest.mark.parametrize("base, message", [
+    ("missing.yaml", r"e\.yaml: base 'missing\.yaml' does not exist; experiment files: .*e\.yaml"),
+    ("../e.yaml", r"e\.yaml: 'base' must name an experiment file, like 'unifs\.yaml' \(no folder\); got '\.\./e\.yaml'"),
+    (["e.yaml"], r"e\.yaml: 'base' must name an experiment file"),
+])
+def test_a_bad_base_is_refused_naming_the_spec(exp, base, message):
+    spec_file = write(exp / "e.yaml", {"base": base})
+    with pytest.raises(SpecError, match=message):
+        load_spec(spec_file)
+
+
+def test_bases_in_a_cycle_are_refused_naming_the_cycle(exp):
+    write(exp / "a.yaml", {"base": "b.yaml"})
+    write(exp / "b.yaml", {"base": "a.yaml"})
+    with pytest.raises(SpecError, match=r"a\.yaml: 'base' files form a cycle: .*a\.yaml -> .*b\.yaml -> .*a\.yaml"):
+        load_spec(exp / "a.yaml")
+
+
+def test_a_spec_outside_the_repo_can_build_on_a_shipped_experiment(tmp_path):
+    mine = write(tmp_path / "mine.yaml", {"base": "unifs.yaml", "train": {"steps": 123}})
+    assert training_hash(load_spec(mine)) == training_hash(load_spec(UNIFS, ["train.steps=123"]))
+
+
 def test_package_schedules_are_available_everywhere(exp):
     spec_file = write(exp / "e.yaml", {"defaults": [{"model": "tiny"}]})
     assert load_spec(spec_file, ["schedule=ratio_128x"]).schedule.intervals == [1, 8, 32, 64, 128]

@@ -1,5 +1,9 @@
 """Compose a spec file: `defaults:` group files in order, then the file's own keys, then overrides.
 
+A spec may name another experiment file it builds on (`base: other.yaml`, looked up beside the
+spec, then in the package's experiments/). The chain composes as one file: the bases' `defaults:` entries first, each later file's
+entries switching a group in place or adding one, then every file's own keys, the base's first.
+
 Mappings merge deeply; any other value (lists included) replaces. Every leaf remembers which
 file or override set it (`Provenance`), so errors and `--explain` can name the source.
 """
@@ -72,23 +76,23 @@ def load_yaml(path: Path) -> dict[str, Any]:
     return data
 
 
-def merge(base: dict, over: dict, prov: Provenance, source: str, prefix: Key = ()) -> None:
-    """Deep-merge `over` into `base` in place, recording `source` for every leaf it sets."""
+def merge(into: dict, over: dict, prov: Provenance, source: str, prefix: Key = ()) -> None:
+    """Deep-merge `over` into `into` in place, recording `source` for every leaf it sets."""
     for k, v in over.items():
         if not isinstance(k, str):
             raise SpecError(f"{source}: key {k!r} at {'.'.join(prefix) or 'top level'} must be a string")
         key = prefix + (k,)
-        if isinstance(v, dict) and isinstance(base.get(k), dict):
-            merge(base[k], v, prov, source, key)
+        if isinstance(v, dict) and isinstance(into.get(k), dict):
+            merge(into[k], v, prov, source, key)
         elif isinstance(v, dict):
-            base[k] = {}
+            into[k] = {}
             if v:
                 prov.forget(key)  # its leaves record the source; the unset ones keep "schema default"
             else:
                 prov.record(key, source)
-            merge(base[k], v, prov, source, key)
+            merge(into[k], v, prov, source, key)
         else:
-            base[k] = v
+            into[k] = v
             prov.record(key, source)
 
 
@@ -150,17 +154,55 @@ def read_defaults(data: dict, path: Path) -> list[tuple[str, str]]:
     return out
 
 
+def read_base(data: dict, path: Path) -> Path | None:
+    """The experiment file a spec builds on: a name looked up beside it, then in the package's experiments/."""
+    base = data.pop("base", None)
+    if base is None:
+        return None
+    if not (isinstance(base, str) and base.endswith(".yaml") and is_plain_name(base)):
+        raise SpecError(f"{display(path)}: 'base' must name an experiment file, like 'unifs.yaml' (no folder); got {base!r}")
+    for d in group_dirs(path.parent):
+        if (d / base).is_file():
+            return d / base
+    known = sorted({p.name for d in group_dirs(path.parent) for p in d.glob("*.yaml")})
+    raise SpecError(f"{display(path)}: base {base!r} does not exist; experiment files: {', '.join(known)}")
+
+
+def spec_chain(path: Path) -> list[tuple[Path, dict]]:
+    """(path, data) of a spec and the files it builds on (`base:`), the first base first."""
+    chain: list[tuple[Path, dict]] = []
+    current: Path | None = path
+    while current is not None:
+        if any(current.resolve() == p.resolve() for p, _ in chain):
+            names = " -> ".join(display(p) for p, _ in chain + [(current, {})])
+            raise SpecError(f"{display(path)}: 'base' files form a cycle: {names}")
+        data = load_yaml(current)
+        nxt = read_base(data, current)
+        chain.append((current, data))
+        current = nxt
+    return chain[::-1]
+
+
+def chain_defaults(chain: list[tuple[Path, dict]]) -> dict[str, str]:
+    """The group choices of a chain: a later file's entry switches a group in place or adds it."""
+    defaults: dict[str, str] = {}
+    for path, data in chain:
+        defaults.update(read_defaults(data, path))
+    return defaults
+
+
 def compose(path: Path, group_overrides: dict[str, str]) -> tuple[dict, Provenance]:
     """The composed (unvalidated) tree of a spec file, with group choices switched or added."""
-    data = load_yaml(path)
-    defaults = dict(read_defaults(data, path))
+    chain = spec_chain(path)
+    defaults = chain_defaults(chain)
     switched = {g: c for g, c in group_overrides.items() if g in defaults}
     added = {g: c for g, c in group_overrides.items() if g not in defaults}
     tree: dict = {}
     prov = Provenance()
     for group, choice in {**defaults, **switched}.items():  # a switch keeps the entry's place
         merge_group(tree, prov, group, choice, path, f"override {group}={choice}" if group in switched else None)
-    merge(tree, data, prov, display(path))
+    for spec_path, data in chain:
+        merge(tree, data, prov, display(spec_path))
     for group, choice in added.items():  # a group the spec does not list acts like an override
         merge_group(tree, prov, group, choice, path, f"override {group}={choice}")
     return tree, prov
