@@ -190,7 +190,6 @@ def test_analysis_follows_what_the_rows_vary(monkeypatch, tmp_path):
     ran = []
     monkeypatch.setattr(sweep_main.subprocess, "run", lambda cmd, **kw: ran.append(cmd[2]) or CompletedProcess(cmd, 0))
 
-
     sweep_main.run_analysis(tmp_path, [row(f"{r}x", "true", r) for r in (1, 2, 4)])  # freq_ratio: one training
     assert ran == ["analysis.freq_ratio", "analysis.paired"]
     ran.clear()

@@ -1,8 +1,9 @@
 """Compose a spec file: `defaults:` group files in order, then the file's own keys, then overrides.
 
 A spec may name another experiment file it builds on (`base: other.yaml`, looked up beside the
-spec, then in the package's experiments/). The chain composes as one file: the bases' `defaults:` entries first, each later file's
-entries switching a group in place or adding one, then every file's own keys, the base's first.
+spec, then in the package's experiments/). The chain composes as one file: the bases' `defaults:`
+entries first, each later file's entries switching a group in place or adding one, then every
+file's own keys, the base's first.
 
 Mappings merge deeply; any other value (lists included) replaces. Every leaf remembers which
 file or override set it (`Provenance`), so errors and `--explain` can name the source.
@@ -104,6 +105,15 @@ def group_dirs(spec_dir: Path) -> list[Path]:
     return dirs
 
 
+def find_file(spec_dir: Path, relative: str) -> Path | None:
+    """The first of group_dirs() that holds `relative` as a file, or None."""
+    return next((d / relative for d in group_dirs(spec_dir) if (d / relative).is_file()), None)
+
+
+def available_experiments(spec_dir: Path) -> list[str]:
+    return sorted({p.name for d in group_dirs(spec_dir) for p in d.glob("*.yaml")})
+
+
 def available_choices(group: str, spec_dir: Path) -> list[str]:
     return sorted({p.stem for d in group_dirs(spec_dir) for p in (d / group).glob("*.yaml")})
 
@@ -126,10 +136,9 @@ def group_file(group: str, choice: Any, spec_dir: Path, where: str) -> Path:
     if not is_plain_name(choice):
         raise SpecError(f"{where}: choice {choice!r} of group '{group}' must name a file inside {group}/, not a path; "
                         f"choices are: {', '.join(available_choices(group, spec_dir))}")
-    for d in group_dirs(spec_dir):
-        path = d / group / f"{choice}.yaml"
-        if path.is_file():
-            return path
+    path = find_file(spec_dir, f"{group}/{choice}.yaml")
+    if path is not None:
+        return path
     if not available_choices(group, spec_dir):
         raise SpecError(f"{where}: unknown group '{group}'; groups are: {', '.join(available_groups(spec_dir))}")
     raise SpecError(
@@ -161,11 +170,11 @@ def read_base(data: dict, path: Path) -> Path | None:
         return None
     if not (isinstance(base, str) and base.endswith(".yaml") and is_plain_name(base)):
         raise SpecError(f"{display(path)}: 'base' must name an experiment file, like 'unifs.yaml' (no folder); got {base!r}")
-    for d in group_dirs(path.parent):
-        if (d / base).is_file():
-            return d / base
-    known = sorted({p.name for d in group_dirs(path.parent) for p in d.glob("*.yaml")})
-    raise SpecError(f"{display(path)}: base {base!r} does not exist; experiment files: {', '.join(known)}")
+    found = find_file(path.parent, base)
+    if found is None:
+        raise SpecError(f"{display(path)}: base {base!r} does not exist; "
+                        f"experiment files: {', '.join(available_experiments(path.parent))}")
+    return found
 
 
 def spec_chain(path: Path) -> list[tuple[Path, dict]]:
