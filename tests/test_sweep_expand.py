@@ -114,6 +114,24 @@ def test_exclude_drops_the_combinations_that_match_an_entry(tmp_path):
             load_sweep(sweep_file(tmp_path, grid=grid, exclude=bad))
 
 
+def test_an_axis_value_can_start_its_rows_from_another_experiment(tmp_path):
+    from unifs.config import load_spec
+
+    colors = str(ROOT / "experiments" / "unifs_lift_colors_grasp_w01_phase.yaml")
+    s = load_sweep(sweep_file(tmp_path, grid={"row": {"base": ["components.mls=false", "components.mls_weight=1.0"], "UniFS": []},
+                                              "task": {"lift": "task=lift", "colors": [f"base={colors}"]}}))
+    assert [r.base for r in s.rows] == [Path(BASE), Path(colors)] * 2
+    planned = plan_rows(s, tmp_path / "runs")
+    assert planned[1].spec == load_spec(colors, ["components.mls=false", "components.mls_weight=1.0"])
+    assert planned[3].spec == load_spec(colors)
+    trains, _ = jobs_of(s, planned)
+    assert trains[1].command[3] == colors and not any(a.startswith("base=") for a in trains[1].command)
+    for grid, says in (({"a": {"x": "base=nowhere.yaml"}}, "a.x: base nowhere.yaml does not exist"),
+                       ({"a": {"x": f"base={colors}"}, "b": {"y": f"base={colors}"}}, "a.x and b.y both set base=")):
+        with pytest.raises(SpecError, match=says):
+            load_sweep(sweep_file(tmp_path, grid=grid))
+
+
 def test_shipped_sweeps_expand_and_validate(tmp_path):
     counts = {"smoke": (2, 4), "ablation": (16, 16), "seeds": (30, 30), "freq_ratio": (1, 9), "adaptive": (1, 353),
               "delay": (2, 10), "adaptive_lift_colors": (1, 17),

@@ -10,7 +10,9 @@
     launcher: {kind: local, jobs: 1, slurm: {partition: gpu, time_min: 240, gpus_per_node: 1}}
 
 A value is an override string or a list of them. `eval.*` overrides only change evaluation, so rows
-that differ only in them share one trained run (the training hash decides). Overrides given on the
+that differ only in them share one trained run (the training hash decides). A value's `base=FILE` entry
+makes its rows start from that experiment instead of the file's base (`lift_colors: [base=experiments/
+unifs_lift_colors_grasp_w01_phase.yaml]`: a column trained with its own recipe); at most one per row. Overrides given on the
 command line (`python -m unifs.sweep sweeps/NAME.yaml eval.seed=110000`) apply to every row, last.
 """
 from __future__ import annotations
@@ -31,6 +33,7 @@ class Row:
     label: str  # e.g. "UniFS/lift"
     axes: dict[str, str]  # axis -> value label
     overrides: tuple[str, ...]
+    base: Path = Path()  # the experiment the row starts from: the sweep's base unless an axis value names one
     train_label: str = ""  # the labels of the axes that change training (freq_ratio's: none, so the base's name)
 
     @property
@@ -82,6 +85,18 @@ def combine(grid, zipped, where: str) -> list[list[tuple[str, str, list[str]]]]:
     return [list(g) + list(z) for g in grid_rows for z in zip_rows]
 
 
+def row_base(combo: list[tuple[str, str, list[str]]], default: Path, where: str) -> tuple[Path, list[str]]:
+    """The row's experiment (a `base=FILE` entry of one of its axis values, else `default`) and its
+    other overrides."""
+    bases = [(f"{axis}.{lbl}", o.split("=", 1)[1]) for axis, lbl, ov in combo for o in ov if o.startswith("base=")]
+    if len(bases) > 1:
+        raise SpecError(f"{where}: {' and '.join(n for n, _ in bases)} both set base=; a row starts from one experiment")
+    if bases and not Path(bases[0][1]).is_file():
+        raise SpecError(f"{where}: {bases[0][0]}: base {bases[0][1]} does not exist")
+    overrides = [o for _, _, ov in combo for o in ov if not o.startswith("base=")]
+    return (Path(bases[0][1]) if bases else default), overrides
+
+
 def read_exclude(data: Any, axes: list[tuple[str, list[tuple[str, list[str]]]]], where: str) -> list[dict[str, str]]:
     """`exclude`: a list of {axis: value label} mappings, each naming axes and labels that exist."""
     if data is None:
@@ -125,9 +140,11 @@ def load_sweep(path: str | Path, extra: list[str] | tuple[str, ...] = ()) -> Swe
         if excluded(combo, exclude):
             continue
         label = "/".join(lbl for _, lbl, _ in combo) or "base"
-        row_ov = tuple(overrides) + tuple(o for _, _, ov in combo for o in ov) + tuple(extra)
+        row_base_path, combo_ov = row_base(combo, base, where)
+        row_ov = tuple(overrides) + tuple(combo_ov) + tuple(extra)
         train_label = "/".join(lbl for _, lbl, ov in combo if not all(map(is_eval_override, ov))) or base.stem
-        rows.append(Row(label=label, axes={a: lbl for a, lbl, _ in combo}, overrides=row_ov, train_label=train_label))
+        rows.append(Row(label=label, axes={a: lbl for a, lbl, _ in combo}, overrides=row_ov, base=row_base_path,
+                        train_label=train_label))
     if len({r.label for r in rows}) != len(rows):
         raise SpecError(f"{where}: row labels are not unique; give axis values distinct labels")
     return Sweep(name=data.get("name") or path.stem, path=path, base=base, overrides=overrides + extra, rows=rows,
