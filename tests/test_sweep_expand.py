@@ -118,11 +118,12 @@ def test_an_axis_value_can_start_its_rows_from_another_experiment(tmp_path):
     from unifs.config import load_spec
 
     colors = str(ROOT / "experiments" / "unifs_lift_colors_grasp_w01_phase.yaml")
-    s = load_sweep(sweep_file(tmp_path, grid={"row": {"base": ["components.mls=false", "components.mls_weight=1.0"], "UniFS": []},
+    no_mls = ["components.mls=false", "components.mls_weight=1.0"]
+    s = load_sweep(sweep_file(tmp_path, grid={"row": {"base": no_mls, "UniFS": []},
                                               "task": {"lift": "task=lift", "colors": [f"base={colors}"]}}))
     assert [r.base for r in s.rows] == [Path(BASE), Path(colors)] * 2
     planned = plan_rows(s, tmp_path / "runs")
-    assert planned[1].spec == load_spec(colors, ["components.mls=false", "components.mls_weight=1.0"])
+    assert planned[1].spec == load_spec(colors, no_mls)
     assert planned[3].spec == load_spec(colors)
     trains, _ = jobs_of(s, planned)
     assert trains[1].command[3] == colors and not any(a.startswith("base=") for a in trains[1].command)

@@ -11,9 +11,10 @@
 
 A value is an override string or a list of them. `eval.*` overrides only change evaluation, so rows
 that differ only in them share one trained run (the training hash decides). A value's `base=FILE` entry
-makes its rows start from that experiment instead of the file's base (`lift_colors: [base=experiments/
-unifs_lift_colors_grasp_w01_phase.yaml]`: a column trained with its own recipe); at most one per row. Overrides given on the
-command line (`python -m unifs.sweep sweeps/NAME.yaml eval.seed=110000`) apply to every row, last.
+makes its rows start from that experiment instead of the file's base (`lift_colors:
+[base=experiments/unifs_lift_colors_grasp_w01_phase.yaml]`: a column trained with its own recipe); at
+most one per row. Overrides given on the command line (`python -m unifs.sweep sweeps/NAME.yaml
+eval.seed=110000`) apply to every row, last.
 """
 from __future__ import annotations
 
@@ -85,16 +86,24 @@ def combine(grid, zipped, where: str) -> list[list[tuple[str, str, list[str]]]]:
     return [list(g) + list(z) for g in grid_rows for z in zip_rows]
 
 
+def experiment_file(text: str, where: str) -> Path:
+    path = Path(text)
+    if not path.is_file():
+        raise SpecError(f"{where}: base {text} does not exist")
+    return path
+
+
 def row_base(combo: list[tuple[str, str, list[str]]], default: Path, where: str) -> tuple[Path, list[str]]:
     """The row's experiment (a `base=FILE` entry of one of its axis values, else `default`) and its
     other overrides."""
-    bases = [(f"{axis}.{lbl}", o.split("=", 1)[1]) for axis, lbl, ov in combo for o in ov if o.startswith("base=")]
-    if len(bases) > 1:
-        raise SpecError(f"{where}: {' and '.join(n for n, _ in bases)} both set base=; a row starts from one experiment")
-    if bases and not Path(bases[0][1]).is_file():
-        raise SpecError(f"{where}: {bases[0][0]}: base {bases[0][1]} does not exist")
+    named = [(f"{axis}.{lbl}", o.removeprefix("base=")) for axis, lbl, ov in combo for o in ov if o.startswith("base=")]
     overrides = [o for _, _, ov in combo for o in ov if not o.startswith("base=")]
-    return (Path(bases[0][1]) if bases else default), overrides
+    if not named:
+        return default, overrides
+    if len(named) > 1:
+        raise SpecError(f"{where}: {' and '.join(n for n, _ in named)} both set base=; a row starts from one experiment")
+    ((value, text),) = named
+    return experiment_file(text, f"{where}: {value}"), overrides
 
 
 def read_exclude(data: Any, axes: list[tuple[str, list[tuple[str, list[str]]]]], where: str) -> list[dict[str, str]]:
@@ -128,9 +137,7 @@ def load_sweep(path: str | Path, extra: list[str] | tuple[str, ...] = ()) -> Swe
         raise SpecError(f"{where}: unknown key(s) {sorted(unknown)}; valid keys: {sorted(KEYS)}")
     if "base" not in data:
         raise SpecError(f"{where}: 'base' (the experiment file every row starts from) is required")
-    base = Path(data["base"])
-    if not base.is_file():
-        raise SpecError(f"{where}: base {base} does not exist")
+    base = experiment_file(str(data["base"]), where)
     overrides = as_overrides(data.get("overrides") or [], f"{where}: overrides")
     extra = as_overrides(list(extra), "command-line overrides")
     grid, zipped = read_axes(data.get("grid"), f"{where}: grid"), read_axes(data.get("zip"), f"{where}: zip")
