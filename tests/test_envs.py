@@ -203,6 +203,24 @@ def test_swap_milestones_follow_the_episode():
     assert lift.milestones() == {}
 
 
+def test_stack_milestones_count_the_red_cube_lifted_and_not_the_green():
+    """The expert lifts the red cube before it stacks it; lifting the green cube instead is no lift."""
+    from unifs.envs.experts import body, move, pick
+
+    env = env_for("stack")
+    ep = expert_episode(env, 0, noise=0.05, record=False)
+    got = env.milestones()
+    assert ep.success and got["lifted"] and 0 < got["lifted_step"] < ep.steps, (got, ep.steps)
+    env.reset(0, render=False)
+    for action in pick(env, body(env, env.raw.cubeB_body_id), grasp_steps=0):
+        env.step(action, render=False)
+    up = env.state()["ee_pos"] + np.array([0, 0, 0.08])
+    for action in move(env, lambda: up, 1.0, max_steps=30):
+        env.step(action, render=False)
+    green_height = env.raw.sim.data.body_xpos[env.raw.cubeB_body_id][2] - env.raw.table_offset[2]
+    assert green_height > 0.06 and env.milestones() == {"lifted": False, "lifted_step": None}
+
+
 def test_a_detour_heads_for_the_decoy_cube_first_then_does_its_own_task():
     """collect.detour_steps: the first steps bring the gripper over the decoy (a cube the seed draws),
     and the episode still succeeds on its own task's cube. Lift has no decoy and refuses."""

@@ -170,6 +170,21 @@ def test_phase_summary_counts_the_memory_decision_among_episodes_that_made_one()
     assert "phases" not in eval_report([ClosedLoopEpisode(index=0, seed=0, task="lift")], {"task": "lift"}, ["lift"])
 
 
+def test_stack_phases_count_stacks_among_the_episodes_that_lifted():
+    from unifs.evaluate.closed_loop import ClosedLoopEpisode
+    from unifs.evaluate.outputs import eval_report
+
+    def ep(i, lifted, success):
+        return ClosedLoopEpisode(index=i, seed=i, success=success,
+                                 milestones={"lifted": lifted, "lifted_step": 40 if lifted else None})
+
+    episodes = [ep(0, True, True), ep(1, True, False), ep(2, False, False), ep(3, False, False), ep(4, True, True)]
+    phases = eval_report(episodes, {"task": "stack"}, ["stack"])["phases"]
+    assert phases["lifted"]["hits"] == 3 and phases["lifted"]["n"] == 5
+    assert phases["stacked_after_lift"] == {"rate": 2 / 3, "se": (2 / 3 / 3 / 3) ** 0.5, "hits": 2, "n": 3}
+    assert phases["success"]["hits"] == 2 and phases["success"]["n"] == 5
+
+
 def test_multi_task_report_gives_each_task_its_rate_and_their_mean():
     """Tasks with unequal episode counts: the mean over tasks (LIBERO's headline number) is not the
     rate over episodes; a single task's rows name no task."""

@@ -14,17 +14,28 @@ import logging
 import mujoco
 import numpy as np
 import robosuite
+from robosuite.environments.manipulation.stack import Stack
 from robosuite.utils.transform_utils import quat2axisangle
 
 from unifs.config.task_schema import TaskConfig
 from unifs.errors import SpecError
 
 from . import cubes, swap  # noqa: F401  (register ThreeCubes and SwapCubes with robosuite)
+from .stack_progress import StackProgress
 from .swap_progress import SwapProgress
 from .tasks import task_info
 
 logging.getLogger("robosuite_logs").setLevel(logging.WARNING)
 MAX_SIZE = 480
+
+
+def progress_of(raw) -> SwapProgress | StackProgress | None:
+    """The tracker of the phases of a new episode of `raw`, for a task that has phases."""
+    if isinstance(raw, swap.SwapCubes):
+        return SwapProgress(raw)
+    if isinstance(raw, Stack):
+        return StackProgress(raw)
+    return None
 
 
 class TaskEnv:
@@ -52,7 +63,7 @@ class TaskEnv:
             raise
         self.t = 0
         self._obs: dict = {}
-        self.progress: SwapProgress | None = None
+        self.progress: SwapProgress | StackProgress | None = None
         self.select(suite_task)
 
     def checked_task(self, k: int) -> int:
@@ -102,7 +113,7 @@ class TaskEnv:
         self.reseed(seed)
         self._obs = self.raw.reset()
         self.t = 0
-        self.progress = SwapProgress(self.raw) if isinstance(self.raw, swap.SwapCubes) else None
+        self.progress = progress_of(self.raw)
         self.set_render_quality()
         return self.observe() if render else self.state()
 
@@ -133,7 +144,8 @@ class TaskEnv:
         return bool(self.raw._check_success())
 
     def milestones(self) -> dict:
-        """The phases the episode has reached so far (Swap: unifs.envs.swap_progress); {} for other tasks."""
+        """The phases the episode has reached so far (Swap: unifs.envs.swap_progress, Stack:
+        unifs.envs.stack_progress); {} for other tasks."""
         return self.progress.milestones() if self.progress else {}
 
     def achieved(self) -> int | None:

@@ -146,22 +146,37 @@ def share(hits: int, n: int) -> dict:
 
 
 def phase_summary(episodes: list[ClosedLoopEpisode]) -> dict | None:
-    """Swap's phases (unifs.envs.swap_progress): (a) first cube placed, over all episodes; (b) the memory
-    decision, the share of correct second picks among the episodes that made one (chance 50 %); (c) success."""
+    """eval.json's `phases`, for a task whose env tracks them (Swap, Stack); None for other tasks."""
     tracked = [ep for ep in episodes if ep.milestones]
     if not tracked:
         return None
+    phases = swap_phases(tracked) if "first_placed" in tracked[0].milestones else stack_phases(tracked)
+    return {**phases, "success": share(sum(bool(ep.success) for ep in tracked), len(tracked))}
+
+
+def swap_phases(tracked: list[ClosedLoopEpisode]) -> dict:
+    """Swap's phases (unifs.envs.swap_progress): (a) first cube placed, over all episodes; (b) the memory
+    decision, the share of correct second picks among the episodes that made one (chance 50 %)."""
     picks = [ep.milestones["second_pick"] for ep in tracked if ep.milestones.get("second_pick")]
     return {
         "first_placed": share(sum(bool(ep.milestones["first_placed"]) for ep in tracked), len(tracked)),
         "memory_decision": share(picks.count("correct"), len(picks)),
-        "success": share(sum(bool(ep.success) for ep in tracked), len(tracked)),
+    }
+
+
+def stack_phases(tracked: list[ClosedLoopEpisode]) -> dict:
+    """Stack's phases (unifs.envs.stack_progress): the red cube lifted, over all episodes; stacked,
+    among the episodes that lifted it."""
+    lifted = [ep for ep in tracked if ep.milestones["lifted"]]
+    return {
+        "lifted": share(len(lifted), len(tracked)),
+        "stacked_after_lift": share(sum(bool(ep.success) for ep in lifted), len(lifted)),
     }
 
 
 def eval_report(episodes: list[ClosedLoopEpisode], meta: dict, tasks: list[str], shared_scenes: bool = False) -> dict:
     """eval.json: `meta`, then success over episodes and per task (± SE, n), their mean, the episodes,
-    the latency and (Swap) the phases."""
+    the latency and (Swap, Stack) the phases."""
     steps = [s for ep in episodes for s in ep.steps]
     n = len(episodes)
     per = per_task(episodes, tasks)
