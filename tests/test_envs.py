@@ -204,13 +204,14 @@ def test_swap_milestones_follow_the_episode():
 
 
 def test_stack_milestones_count_the_red_cube_lifted_and_not_the_green():
-    """The expert lifts the red cube before it stacks it; lifting the green cube instead is no lift."""
+    """The expert reaches, grasps and lifts the red cube before it stacks it; lifting the green cube
+    instead is none of them."""
     from unifs.envs.experts import body, move, pick
 
     env = env_for("stack")
     ep = expert_episode(env, 0, noise=0.05, record=False)
     got = env.milestones()
-    assert ep.success and got["lifted"] and 0 < got["lifted_step"] < ep.steps, (got, ep.steps)
+    assert ep.success and got["reached"] and got["grasped"] and 0 < got["lifted_step"] < ep.steps, (got, ep.steps)
     env.reset(0, render=False)
     for action in pick(env, body(env, env.raw.cubeB_body_id), grasp_steps=0):
         env.step(action, render=False)
@@ -218,7 +219,8 @@ def test_stack_milestones_count_the_red_cube_lifted_and_not_the_green():
     for action in move(env, lambda: up, 1.0, max_steps=30):
         env.step(action, render=False)
     green_height = env.raw.sim.data.body_xpos[env.raw.cubeB_body_id][2] - env.raw.table_offset[2]
-    assert green_height > 0.06 and env.milestones() == {"lifted": False, "lifted_step": None}
+    assert green_height > 0.06
+    assert env.milestones() == {"reached": False, "grasped": False, "lifted": False, "lifted_step": None}
 
 
 def test_a_detour_heads_for_the_decoy_cube_first_then_does_its_own_task():

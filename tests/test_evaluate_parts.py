@@ -176,10 +176,12 @@ def test_stack_phases_count_stacks_among_the_episodes_that_lifted():
 
     def ep(i, lifted, success):
         return ClosedLoopEpisode(index=i, seed=i, success=success,
-                                 milestones={"lifted": lifted, "lifted_step": 40 if lifted else None})
+                                 milestones={"reached": i != 3, "grasped": lifted or i == 2, "lifted": lifted,
+                                             "lifted_step": 40 if lifted else None})
 
     episodes = [ep(0, True, True), ep(1, True, False), ep(2, False, False), ep(3, False, False), ep(4, True, True)]
     phases = eval_report(episodes, {"task": "stack"}, ["stack"])["phases"]
+    assert (phases["reached"]["hits"], phases["grasped"]["hits"]) == (4, 4)
     assert phases["lifted"]["hits"] == 3 and phases["lifted"]["n"] == 5
     assert phases["stacked_after_lift"] == {"rate": 2 / 3, "se": (2 / 3 / 3 / 3) ** 0.5, "hits": 2, "n": 3}
     assert phases["success"]["hits"] == 2 and phases["success"]["n"] == 5

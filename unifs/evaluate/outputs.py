@@ -165,11 +165,14 @@ def swap_phases(tracked: list[ClosedLoopEpisode]) -> dict:
 
 
 def stack_phases(tracked: list[ClosedLoopEpisode]) -> dict:
-    """Stack's phases (unifs.envs.stack_progress): the red cube lifted, over all episodes; stacked,
-    among the episodes that lifted it."""
+    """Stack's phases (unifs.envs.stack_progress): the red cube reached, grasped and lifted, over all
+    episodes; stacked, among the episodes that lifted it."""
+    n = len(tracked)
     lifted = [ep for ep in tracked if ep.milestones["lifted"]]
     return {
-        "lifted": share(len(lifted), len(tracked)),
+        "reached": share(sum(bool(ep.milestones["reached"]) for ep in tracked), n),
+        "grasped": share(sum(bool(ep.milestones["grasped"]) for ep in tracked), n),
+        "lifted": share(len(lifted), n),
         "stacked_after_lift": share(sum(bool(ep.success) for ep in lifted), len(lifted)),
     }
 
