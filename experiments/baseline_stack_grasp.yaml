@@ -1,0 +1,11 @@
+# The baseline of experiments/unifs_stack_grasp_w01_phase.yaml: every layer at every step, no FSA, LVI or MLS (its
+# two levers, MLS's weight and FFR's phases, do nothing without them), the same data, grasp target and steps.
+#   python -m unifs.run experiments/baseline_stack_grasp.yaml collect.workers=2 eval.workers=2
+base: unifs_stack_grasp_w01_phase.yaml
+components:
+  fsa: false
+  lvi: false
+  mls: false
+  mls_weight: 1.0
+train:
+  ffr_phase: zero
