@@ -3,7 +3,8 @@
 # counted at those steps (where the demo's gripper first closes: the red cube), MLS weighted 0.1 against the last
 # group, sampled FFR block phases, 14000 steps (53.3 min on 1 thread beside another training).
 # It does not learn Stack: training seed 0 stacked 3 of 100 fresh episodes (330000 - 330099) and reached the red cube
-# in 9 (2026-12-24; docs/benchmarks.md, "Stack: the suite's recipe"). Not a recipe that meets the 60 % target.
+# in 9; its baseline 2 (2026-12-24; docs/benchmarks.md, "Stack: the suite's training recipe does not learn it").
+# Not a recipe that meets the 60 % target.
 #   python -m unifs.run experiments/unifs_stack_grasp_w01_phase.yaml collect.workers=2 eval.workers=2
 # Its baseline: experiments/baseline_stack_grasp.yaml.
 base: unifs_mls_w01_phase.yaml
