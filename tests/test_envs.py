@@ -176,15 +176,20 @@ def test_swap_needs_memory():
 
 def run_to_the_wait_then_pick(env, seed, cube):
     """The swap expert up to the wait at home, then a pick-and-lift of `cube` (0 red, 1 green)."""
-    from unifs.envs.experts import body, move, pick
-
     scene_at_the_wait(env, seed)
-    for action in pick(env, body(env, env.raw.cube_body_ids[cube]), grasp_steps=0):
+    pick_and_lift(env, env.raw.cube_body_ids[cube])
+    return env.milestones()
+
+
+def pick_and_lift(env, body_id: int) -> None:
+    """The expert's pick of the body `body_id`, then 8 cm straight up with the gripper closed."""
+    from unifs.envs.experts import CLOSE, body, move, pick
+
+    for action in pick(env, body(env, body_id), grasp_steps=0):
         env.step(action, render=False)  # the script reads the state after each step: run it lazily
     up = env.state()["ee_pos"] + np.array([0, 0, 0.08])
-    for action in move(env, lambda: up, 1.0, max_steps=30):
+    for action in move(env, lambda: up, CLOSE, max_steps=30):
         env.step(action, render=False)
-    return env.milestones()
 
 
 def test_swap_milestones_follow_the_episode():
@@ -206,18 +211,12 @@ def test_swap_milestones_follow_the_episode():
 def test_stack_milestones_count_the_red_cube_lifted_and_not_the_green():
     """The expert reaches, grasps and lifts the red cube before it stacks it; lifting the green cube
     instead is none of them."""
-    from unifs.envs.experts import body, move, pick
-
     env = env_for("stack")
     ep = expert_episode(env, 0, noise=0.05, record=False)
     got = env.milestones()
     assert ep.success and got["reached"] and got["grasped"] and 0 < got["lifted_step"] < ep.steps, (got, ep.steps)
     env.reset(0, render=False)
-    for action in pick(env, body(env, env.raw.cubeB_body_id), grasp_steps=0):
-        env.step(action, render=False)
-    up = env.state()["ee_pos"] + np.array([0, 0, 0.08])
-    for action in move(env, lambda: up, 1.0, max_steps=30):
-        env.step(action, render=False)
+    pick_and_lift(env, env.raw.cubeB_body_id)
     green_height = env.raw.sim.data.body_xpos[env.raw.cubeB_body_id][2] - env.raw.table_offset[2]
     assert green_height > 0.06
     assert env.milestones() == {"reached": False, "grasped": False, "lifted": False, "lifted_step": None}

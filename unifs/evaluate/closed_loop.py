@@ -29,7 +29,8 @@ class ClosedLoopEpisode:
     drift_groups: list[int] = field(default_factory=list)  # the frequency group of each drift layer
     frames: list[np.ndarray] = field(default_factory=list)  # (n_cams, H, W, 3) per prediction step, if kept
     chunks: list[np.ndarray] = field(default_factory=list)  # executed (T, D) chunks, if kept
-    milestones: dict = field(default_factory=dict)  # phases reached (Swap: first cube placed, second pick; Stack: lifted)
+    # phases reached (Swap: first cube placed, second pick; Stack: red cube reached, grasped, lifted)
+    milestones: dict = field(default_factory=dict)
 
 
 def step_row(record: dict, delay: int = 0) -> dict:
