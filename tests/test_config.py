@@ -23,7 +23,8 @@ SHIPPED_HASHES = {"unifs": "184071619c4b", "baseline": "0a1b292098d3",  # experi
                   "unifs_mls_w01_phase": "8148479a1848", "unifs_lift_colors_w01_phase": "7efbc405ba59",
                   "baseline_lift_colors_film": "3a72ce3de7a9", "unifs_lift_colors_grasp": "173c32a0e06a",
                   "baseline_lift_colors_grasp": "a36e04c6e87b", "unifs_lift_colors_grasp_w01_phase": "1901e7b8a43f",
-                  "unifs_stack_grasp_w01_phase": "7e5fd5cf55f9", "baseline_stack_grasp": "1eb632e0c31b"}
+                  "unifs_stack_grasp_w01_phase": "7e5fd5cf55f9", "baseline_stack_grasp": "1eb632e0c31b",
+                  "unifs_stack_grasp_500": "35c6aa728f47"}
 
 
 def write(path: Path, data: dict | str) -> Path:
