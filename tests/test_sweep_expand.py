@@ -49,6 +49,20 @@ def test_command_line_overrides_apply_to_every_row_last(tmp_path, capsys):
         plan_rows(load_sweep(path, ["trainn.seed=2"]), tmp_path / "runs")
 
 
+def test_rows_option_runs_a_segment_of_the_sweep_and_refuses_a_pattern_matching_nothing(tmp_path, capsys):
+    from unifs.sweep.__main__ import main
+
+    path = sweep_file(tmp_path, grid={"row": {"a": ["components.mls=false"], "b": []},
+                                      "seed": {"s0": "train.seed=0", "s1": "train.seed=1"}})
+    dry = ["--dry-run", "--runs-dir", str(tmp_path / "runs")]
+    assert main([str(path), "--rows", "a/*", "--rows", "b/s1", *dry]) == 0
+    out = capsys.readouterr().out
+    assert "4 rows, 3 chosen by --rows" in out and "3 to train, 3 to evaluate" in out
+    assert "eval  a/s0" in out and "eval  a/s1" in out and "eval  b/s1" in out and "eval  b/s0" not in out
+    with pytest.raises(SpecError, match=r"--rows c/\* matches no row of this sweep; its rows: a/s0, a/s1, b/s0, b/s1"):
+        main([str(path), "--rows", "a/s0", "--rows", "c/*", *dry])
+
+
 def test_zip_axes_of_unequal_length_are_refused(tmp_path):
     with pytest.raises(SpecError, match="same number of values"):
         load_sweep(sweep_file(tmp_path, zip={"a": {"x": "train.seed=0"}, "b": {"y": "train.seed=1", "z": "train.seed=2"}}))

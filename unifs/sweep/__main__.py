@@ -1,4 +1,4 @@
-"""python -m unifs.sweep sweeps/NAME.yaml [key=value ...] [--jobs N] [--dry-run] [--launcher local|slurm] [--runs-dir runs] [--out DIR]
+"""python -m unifs.sweep sweeps/NAME.yaml [key=value ...] [--jobs N] [--rows GLOB] [--dry-run] [--launcher local|slurm] [--runs-dir runs] [--out DIR]
 
 Prints the plan (every job, what it trains or evaluates, the demos it collects first, the expected
 wall time from the job times of runs already measured), trains what is missing, evaluates every row,
@@ -23,7 +23,7 @@ from unifs.cli import INTERRUPTED, run_main
 from unifs.sweep.estimate import forecast
 from unifs.sweep.expand import load_sweep
 from unifs.sweep.launch import launcher_of
-from unifs.sweep.plan import Job, describe, jobs_of, plan_rows
+from unifs.sweep.plan import Job, describe, jobs_of, plan_rows, select_rows
 from unifs.sweep.results import write_results
 
 
@@ -109,16 +109,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--dry-run", action="store_true", help="print the plan and exit")
     parser.add_argument("--launcher", choices=["local", "slurm"], default=None)
     parser.add_argument("--runs-dir", default="runs", help="the trained runs, one directory per training hash (default: runs)")
+    parser.add_argument("--rows", action="append", default=[], metavar="GLOB",
+                        help="run only the rows whose label matches (e.g. 'baseline/lift/*'; repeatable): a segment of a "
+                             "long sweep; results.csv still lists every row evaluated so far")
     parser.add_argument("--out", metavar="DIR", help="output directory of this sweep's results (default: sweeps_out/NAME/)")
     args = parser.parse_intermixed_args(argv)
     started = time.time()
     sweep = load_sweep(args.sweep, args.overrides)
     runs_root = Path(args.runs_dir)
     planned = plan_rows(sweep, runs_root)
-    trains, evals = jobs_of(sweep, planned)
+    trains, evals = jobs_of(sweep, select_rows(planned, args.rows))
     out_dir = Path(args.out) if args.out else Path("sweeps_out") / sweep.name
     per_job, summary = forecast(trains, evals, planned_parallel(sweep, args), runs_root)
-    print(f"sweep {sweep.name}: {len(sweep.rows)} rows ({args.sweep})\n{describe(trains, evals, per_job)}\n{summary}\n"
+    chosen = f", {len(evals)} chosen by --rows" if args.rows else ""
+    print(f"sweep {sweep.name}: {len(sweep.rows)} rows{chosen} ({args.sweep})\n{describe(trains, evals, per_job)}\n{summary}\n"
           f"results: {out_dir / 'results.csv'} and results.md; tables and plots in {out_dir / 'analysis'}/", flush=True)
     if args.dry_run:
         return 0

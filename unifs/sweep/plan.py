@@ -1,6 +1,7 @@
 """From rows to jobs: one training per distinct training hash, one evaluation per row."""
 from __future__ import annotations
 
+import fnmatch
 import hashlib
 import json
 import sys
@@ -11,6 +12,7 @@ from pathlib import Path
 import yaml
 
 from unifs.config import Spec, load_spec, training_hash
+from unifs.errors import SpecError
 from unifs.config.fields import at_neutral
 from unifs.run_dirs import find_run_dir, is_trained
 from unifs.sweep.expand import Row, Sweep
@@ -74,6 +76,18 @@ def plan_rows(sweep: Sweep, runs_root: Path) -> list[Planned]:
         run_dir = find_run_dir(runs_root, h)
         out.append(Planned(row, spec, h, run_dir, eval_dir_of(spec, run_dir)))
     return out
+
+
+def select_rows(planned: list[Planned], patterns: list[str]) -> list[Planned]:
+    """The rows whose label matches any of the glob patterns (e.g. 'baseline/lift/*'), in sweep order;
+    no patterns: every row. A pattern that matches no row is an error, so that a typo runs nothing."""
+    if not patterns:
+        return planned
+    labels = [p.row.label for p in planned]
+    unmatched = [pat for pat in patterns if not fnmatch.filter(labels, pat)]
+    if unmatched:
+        raise SpecError(f"--rows {' '.join(unmatched)} matches no row of this sweep; its rows: {', '.join(labels)}")
+    return [p for p in planned if any(fnmatch.fnmatchcase(p.row.label, pat) for pat in patterns)]
 
 
 def schedule_text(intervals: list[int], name: str) -> str:
