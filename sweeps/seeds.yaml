@@ -6,6 +6,8 @@
 # until a row places its first cube in >= 50 % of episodes (docs/results.md). Every cell is evaluated on
 # the same 100 episodes, so rows are paired: seeds 180000 - 180099, never used before 2026-12-21
 # (100000 - 100099, the earlier choice, chose the weight).
+# Run it in segments, e.g. --jobs 2 --rows 'baseline/lift/*' --rows 'UniFS-w0.1-phase/lift/*' (the first,
+# 2026-12-24: docs/benchmarks.md, "Sweeps"); results.csv gathers every row evaluated so far.
 name: seeds
 base: experiments/unifs.yaml
 overrides: [eval.episodes=100, eval.seed=180000]
