@@ -12,8 +12,8 @@ from pathlib import Path
 import yaml
 
 from unifs.config import Spec, load_spec, training_hash
-from unifs.errors import SpecError
 from unifs.config.fields import at_neutral
+from unifs.errors import SpecError
 from unifs.run_dirs import find_run_dir, is_trained
 from unifs.sweep.expand import Row, Sweep
 
@@ -84,7 +84,7 @@ def select_rows(planned: list[Planned], patterns: list[str]) -> list[Planned]:
     if not patterns:
         return planned
     labels = [p.row.label for p in planned]
-    unmatched = [pat for pat in patterns if not fnmatch.filter(labels, pat)]
+    unmatched = [pat for pat in patterns if not any(fnmatch.fnmatchcase(label, pat) for label in labels)]
     if unmatched:
         raise SpecError(f"--rows {' '.join(unmatched)} matches no row of this sweep; its rows: {', '.join(labels)}")
     return [p for p in planned if any(fnmatch.fnmatchcase(p.row.label, pat) for pat in patterns)]
