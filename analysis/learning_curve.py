@@ -3,7 +3,9 @@
 Success rate against training time: one point per evaluated weight file of a run (the snapshots
 evaluated by `python -m unifs.evaluate.snapshots RUN_DIR`, and the final checkpoint), at the training
 minutes stored with those weights; error bars are the binomial standard error over the episodes.
-One line per run and evaluation setting (the eval label without its "-step_N" suffix). Writes
+One line per run, evaluation setting (the eval label without its "-step_N" suffix) and episode count: a
+final checkpoint evaluated on more episodes than its snapshots is a point of its own, not the end of the
+snapshots' line. Writes
 learning_curve.{png,pdf} and learning_curve.csv (default: into the first RUN_DIR's analysis/).
 """
 from __future__ import annotations
@@ -57,9 +59,9 @@ def points(run_dirs: Sequence[Path]) -> list[Point]:
     if not pts:
         raise InputError(f"no evaluation in {', '.join(map(str, run_dirs))} records its training time; evaluate the "
                          "snapshots of a run trained with train.snapshot_every=N: python -m unifs.evaluate.snapshots RUN_DIR")
-    # the final checkpoint and the last snapshot are the same weights: keep the checkpoint's
-    unique = {(p.run, p.setting, p.step): p for p in sorted(pts, key=lambda p: p.weights == "checkpoint.pt")}
-    return sorted(unique.values(), key=lambda p: (p.run, p.setting, p.step))
+    # the final checkpoint and the last snapshot are the same weights: on the same episodes, keep the checkpoint's
+    unique = {(p.run, p.setting, p.episodes, p.step): p for p in sorted(pts, key=lambda p: p.weights == "checkpoint.pt")}
+    return sorted(unique.values(), key=lambda p: (p.run, p.setting, p.episodes, p.step))
 
 
 def only_settings(pts: list[Point], labels: Sequence[str]) -> list[Point]:
@@ -84,11 +86,11 @@ def episodes_text(pts: list[Point]) -> str:
 def figure(pts: list[Point], x: str = "minutes") -> plt.Figure:
     fig, ax = plt.subplots(figsize=(6.0, 3.6))
     xlabel, x_of = X_AXES[x]
-    lines = sorted({(p.run, p.setting) for p in pts})
-    for run, setting in lines:
-        mine = [p for p in pts if (p.run, p.setting) == (run, setting)]
+    lines = sorted({(p.run, p.setting, p.episodes) for p in pts})
+    for run, setting, n in lines:
+        mine = [p for p in pts if (p.run, p.setting, p.episodes) == (run, setting, n)]
         ax.errorbar([x_of(p) for p in mine], [100 * p.rate for p in mine], yerr=[100 * p.se for p in mine],
-                    marker="o", ms=4, lw=1.4, capsize=3, label=f"{run} ({setting})")
+                    marker="o", ms=4, lw=1.4, capsize=3, label=f"{run} ({setting}, n={n})")
     ax.set_xlabel(xlabel)
     ax.set_ylabel("success rate (%)")
     ax.set_ylim(-3, 103)

@@ -49,12 +49,25 @@ def test_command_writes_the_plot_and_csv(tmp_path):
 
 def test_x_axis_is_minutes_or_steps_and_the_title_counts_the_episodes():
     pts = [learning_curve.Point("r", "train-h4", f"snapshots/step_{s:06d}.pt", s, s / 100, n, 1)
-           for s, n in ((1000, 50), (2000, 100))]
+           for s, n in ((1000, 50), (2000, 50), (3000, 100))]
     ax = learning_curve.figure(pts).axes[0]
     assert list(ax.lines[0].get_xdata()) == [10.0, 20.0] and ax.get_xlabel() == "training time (minutes)"
     ax = learning_curve.figure(pts, "steps").axes[0]
     assert list(ax.lines[0].get_xdata()) == [1000, 2000] and ax.get_xlabel() == "training step"
     assert ax.get_title() == "Learning curve, 50 – 100 episodes per point"
+
+
+def test_a_checkpoint_on_more_episodes_than_its_snapshots_is_a_point_of_its_own(tmp_path):
+    run = tmp_path / "run-e"
+    write_eval(run, "fresh-step_000500", "snapshots/step_000500.pt", 500, 180.0, [True, False, False])
+    write_eval(run, "fresh-step_001000", "snapshots/step_001000.pt", 1000, 360.0, [True, True, False])
+    write_eval(run, "fresh", "checkpoint.pt", 1000, 360.0, [True] * 5 + [False] * 5)  # the last snapshot's weights, 10 episodes
+    pts = learning_curve.points([run])
+    assert [(p.episodes, p.step, p.weights) for p in pts] == [
+        (3, 500, "snapshots/step_000500.pt"), (3, 1000, "snapshots/step_001000.pt"), (10, 1000, "checkpoint.pt")]
+    ax = learning_curve.figure(pts, "steps").axes[0]
+    assert [list(c.lines[0].get_xdata()) for c in ax.containers] == [[500, 1000], [1000]]  # one errorbar line each
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == ["run-e (fresh, n=3)", "run-e (fresh, n=10)"]
 
 
 def test_runs_without_timed_evaluations_are_refused(tmp_path):
