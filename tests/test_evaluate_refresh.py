@@ -112,7 +112,7 @@ def test_the_sweep_results_of_the_modes_feed_the_frontier(evaluated, tmp_path):
     from unifs.sweep.plan import Planned
     from unifs.sweep.results import write_results
 
-    planned = [Planned(Row(mode, {"setting": mode}, tuple(MODES[mode])), spec, training_hash(spec), out.parent.parent, out)
+    planned = [Planned(Row(mode, {"setting": mode}, tuple(MODES[mode]), UNIFS), spec, training_hash(spec), out.parent.parent, out)
                for mode, (spec, out) in evaluated.items()]
     rows = write_results(tmp_path, planned)
     assert [r["refresh"] for r in rows] == list(MODES)

@@ -104,7 +104,7 @@ def test_one_policy_evaluated_per_task_and_in_the_sweep_results(run_dir, tmp_pat
         "success_rate", "se", "successes", "episodes"}
     assert report["protocol"]["chance_level"] == pytest.approx(1 / 3) and report["protocol"]["tasks"][2] == "lift_blue"
     assert {"mean_task_success_rate", "mean_task_success_rate_se", "success_rate_se"} <= set(report)
-    planned = Planned(Row("UniFS/lift_colors", {"row": "UniFS"}, ()), spec, training_hash(spec), run_dir, out)
+    planned = Planned(Row("UniFS/lift_colors", {"row": "UniFS"}, (), ROOT / "experiments/unifs.yaml"), spec, training_hash(spec), run_dir, out)
     write_results(tmp_path, [planned])
     header = (tmp_path / "results.csv").read_text().splitlines()[0].split(",")
     assert header[-3:] == ["success_rate:lift_red", "success_rate:lift_green", "success_rate:lift_blue"]

@@ -135,7 +135,7 @@ def test_an_axis_value_can_start_its_rows_from_another_experiment(tmp_path):
     no_mls = ["components.mls=false", "components.mls_weight=1.0"]
     s = load_sweep(sweep_file(tmp_path, grid={"row": {"base": no_mls, "UniFS": []},
                                               "task": {"lift": "task=lift", "colors": [f"base={colors}"]}}))
-    assert [r.base for r in s.rows] == [Path(BASE), Path(colors)] * 2
+    assert [r.experiment for r in s.rows] == [Path(BASE), Path(colors)] * 2
     planned = plan_rows(s, tmp_path / "runs")
     assert planned[1].spec == load_spec(colors, no_mls)
     assert planned[3].spec == load_spec(colors)

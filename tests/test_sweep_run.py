@@ -123,7 +123,7 @@ def fake_planned(tmp_path: Path, label: str, experiment: str, components: dict):
         "exec_horizon": 4, "episodes": 2, "per_episode": [{"success": True}, {"success": False}], "success_rate": 0.5,
         "latency_ms": dict.fromkeys(("mean", "min", "max", "p50", "p95"), 10.0), "theoretical_speedup": 2.46,
         "weights": {}}))
-    return Planned(Row(label, {"row": label}, ()), spec, training_hash(spec), tmp_path / label, out)
+    return Planned(Row(label, {"row": label}, (), ROOT / experiment), spec, training_hash(spec), tmp_path / label, out)
 
 
 def test_results_carry_the_mls_weight_and_read_old_evaluations_as_the_mean(tmp_path: Path) -> None:

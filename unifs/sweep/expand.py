@@ -34,8 +34,8 @@ class Row:
     label: str  # e.g. "UniFS/lift"
     axes: dict[str, str]  # axis -> value label
     overrides: tuple[str, ...]
-    base: Path = Path()  # the experiment the row starts from: the sweep's base unless an axis value names one
-    train_label: str = ""  # the labels of the axes that change training (freq_ratio's: none, so the base's name)
+    experiment: Path  # the experiment file the row starts from: the sweep's `base` unless an axis value names one
+    train_label: str = ""  # the labels of the axes that change training (freq_ratio's: none, so the experiment file's name)
 
     @property
     def train_overrides(self) -> tuple[str, ...]:
@@ -46,7 +46,7 @@ class Row:
 class Sweep:
     name: str
     path: Path
-    base: Path
+    experiment: Path  # the sweep file's `base`: the experiment file every row starts from by default
     overrides: list[str]
     rows: list[Row]
     launcher: dict[str, Any] = field(default_factory=dict)
@@ -93,7 +93,7 @@ def experiment_file(text: str, where: str) -> Path:
     return path
 
 
-def row_base(combo: list[tuple[str, str, list[str]]], default: Path, where: str) -> tuple[Path, list[str]]:
+def row_experiment(combo: list[tuple[str, str, list[str]]], default: Path, where: str) -> tuple[Path, list[str]]:
     """The row's experiment (a `base=FILE` entry of one of its axis values, else `default`) and its
     other overrides."""
     named = [(f"{axis}.{lbl}", o.removeprefix("base=")) for axis, lbl, ov in combo for o in ov if o.startswith("base=")]
@@ -137,7 +137,7 @@ def load_sweep(path: str | Path, extra: list[str] | tuple[str, ...] = ()) -> Swe
         raise SpecError(f"{where}: unknown key(s) {sorted(unknown)}; valid keys: {sorted(KEYS)}")
     if "base" not in data:
         raise SpecError(f"{where}: 'base' (the experiment file every row starts from) is required")
-    base = experiment_file(str(data["base"]), where)
+    experiment = experiment_file(str(data["base"]), where)
     overrides = as_overrides(data.get("overrides") or [], f"{where}: overrides")
     extra = as_overrides(list(extra), "command-line overrides")
     grid, zipped = read_axes(data.get("grid"), f"{where}: grid"), read_axes(data.get("zip"), f"{where}: zip")
@@ -147,12 +147,12 @@ def load_sweep(path: str | Path, extra: list[str] | tuple[str, ...] = ()) -> Swe
         if excluded(combo, exclude):
             continue
         label = "/".join(lbl for _, lbl, _ in combo) or "base"
-        row_base_path, combo_ov = row_base(combo, base, where)
+        row_experiment_path, combo_ov = row_experiment(combo, experiment, where)
         row_ov = tuple(overrides) + tuple(combo_ov) + tuple(extra)
-        train_label = "/".join(lbl for _, lbl, ov in combo if not all(map(is_eval_override, ov))) or base.stem
-        rows.append(Row(label=label, axes={a: lbl for a, lbl, _ in combo}, overrides=row_ov, base=row_base_path,
-                        train_label=train_label))
+        train_label = "/".join(lbl for _, lbl, ov in combo if not all(map(is_eval_override, ov))) or experiment.stem
+        rows.append(Row(label=label, axes={a: lbl for a, lbl, _ in combo}, overrides=row_ov,
+                        experiment=row_experiment_path, train_label=train_label))
     if len({r.label for r in rows}) != len(rows):
         raise SpecError(f"{where}: row labels are not unique; give axis values distinct labels")
-    return Sweep(name=data.get("name") or path.stem, path=path, base=base, overrides=overrides + extra, rows=rows,
+    return Sweep(name=data.get("name") or path.stem, path=path, experiment=experiment, overrides=overrides + extra, rows=rows,
                  launcher=data.get("launcher") or {})

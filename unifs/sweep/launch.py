@@ -150,11 +150,11 @@ def slurm_parameters(settings: Any) -> dict[str, Any]:
     return params
 
 
-def job_parameters(base: dict[str, Any], job: Job) -> dict[str, Any]:
+def job_parameters(launcher: dict[str, Any], job: Job) -> dict[str, Any]:
     """One job's submitit parameters: the sweep file's, its name, and a GPU per torchrun process."""
-    params = {**base, "name": f"unifs-{job.kind}-{job.run_dir.name}"}
+    params = {**launcher, "name": f"unifs-{job.kind}-{job.run_dir.name}"}
     if job.kind == "train" and job.processes > 1:
-        params["gpus_per_node"] = max(job.processes, base.get("gpus_per_node", 0))
+        params["gpus_per_node"] = max(job.processes, launcher.get("gpus_per_node", 0))
     return params
 
 

@@ -71,7 +71,7 @@ def plan_rows(sweep: Sweep, runs_root: Path) -> list[Planned]:
     """Load and validate every row's spec first: a bad row fails the sweep before anything runs."""
     out = []
     for row in sweep.rows:
-        spec = load_spec(row.base, list(row.overrides))
+        spec = load_spec(row.experiment, list(row.overrides))
         h = training_hash(spec)
         run_dir = find_run_dir(runs_root, h)
         out.append(Planned(row, spec, h, run_dir, eval_dir_of(spec, run_dir)))
@@ -120,7 +120,7 @@ def jobs_of(sweep: Sweep, planned: list[Planned]) -> tuple[list[Job], list[Job]]
         if p.hash not in trains:
             trains[p.hash] = Job(
                 kind="train", name=f"{p.row.train_label} ({p.hash})",
-                command=[sys.executable, "-m", "unifs.train", str(p.row.base), *p.row.train_overrides, f"run.dir={p.run_dir}"],
+                command=[sys.executable, "-m", "unifs.train", str(p.row.experiment), *p.row.train_overrides, f"run.dir={p.run_dir}"],
                 run_dir=p.run_dir, log=p.run_dir / "train.out", done=is_trained(p.run_dir), processes=p.spec.train.processes,
                 detail=training_detail(p.spec), spec=p.spec,
             )
