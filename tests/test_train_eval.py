@@ -19,6 +19,7 @@ from unifs.config import load_spec
 from unifs.errors import SpecError
 from unifs.evaluate import snapshots
 from unifs.evaluate.runner import evaluate
+from unifs.machine import machine
 from unifs.run_dirs import CHECKPOINT, claim_run_dir, training_lock
 from unifs.train import loop
 
@@ -75,7 +76,9 @@ def test_interrupted_training_resumes_to_the_same_weights(demos, tmp_path, monke
     with pytest.raises(KeyboardInterrupt):
         train_run(spec)
     stopped = torch.load(tmp_path / "cut" / CHECKPOINT, weights_only=False)
-    assert stopped["step"] == 3
+    assert stopped["step"] == 3 and stopped["machines"] == [machine()]
+    other = {**machine(), "cpu": {"name": "another CPU"}}  # as if the first part had trained elsewhere
+    torch.save({**stopped, "machines": [other]}, tmp_path / "cut" / CHECKPOINT)
     monkeypatch.setattr(UniFSPolicy, "loss", real_loss)
     cut = train_run(spec_for(demos, tmp_path / "cut", "train.steps=6", "train.checkpoint_every=100"))
     # the training time goes on from the checkpoint's: at least the stopped part plus the resumed steps
@@ -86,6 +89,8 @@ def test_interrupted_training_resumes_to_the_same_weights(demos, tmp_path, monke
     ema_a, ema_b = (torch.load(r / CHECKPOINT, weights_only=False)["ema"] for r in (whole, cut))
     assert all(torch.equal(ema_a[k], ema_b[k]) for k in ema_a), "the weight average did not resume exactly"
     assert [r["step"] for r in log_rows(cut)] == ["1", "2", "3", "4", "5", "6"]
+    assert json.loads((whole / "trained.json").read_text())["machines"] == [machine()]
+    assert json.loads((cut / "trained.json").read_text())["machines"] == [other, machine()]  # each machine once
     assert [r["loss"] for r in log_rows(cut)] == [r["loss"] for r in log_rows(whole)]
     assert set(log_rows(cut)[0]) >= {"step", "loss", "level_0", "level_4", "lr", "step_s", "samples_per_s"}
 
@@ -219,7 +224,8 @@ def test_nan_loss_stops_cleanly_and_keeps_the_last_checkpoint(demos, tmp_path, m
 
 
 EVAL_KEYS = {"success_rate", "per_episode", "per_task", "latency_ms", "theoretical_speedup", "schedule", "episodes",
-             "seed", "versions", "git_commit", "exec_horizon", "components", "task", "training_hash", "eval_seconds"}
+             "seed", "versions", "git_commit", "machine", "exec_horizon", "components", "task", "training_hash",
+             "eval_seconds"}
 
 
 def test_evaluation_writes_every_field_and_repeats_exactly_in_two_workers(demos, tmp_path):

@@ -1,4 +1,5 @@
-"""Training pieces that need no model: learning-rate schedules, the train log on resume, the device."""
+"""Training pieces that need no model: learning-rate schedules, the train log on resume, the device,
+the machine record."""
 from __future__ import annotations
 
 import math
@@ -9,6 +10,7 @@ import torch
 from unifs.config.schema import TrainConfig
 from unifs.device import pick_device
 from unifs.errors import SpecError
+from unifs.machine import cpu_identity, machine
 from unifs.train.log import TrainLog
 from unifs.train.loop import ffr_phase
 from unifs.train.lr import lr_factor
@@ -63,3 +65,25 @@ def test_ffr_phase_is_zero_by_default_and_a_function_of_seed_and_step():
     assert phases == [ffr_phase(Spec("sampled"), s, intervals) for s in range(400)]  # a resumed run draws the same
     assert phases != [ffr_phase(Spec("sampled", seed=1), s, intervals) for s in range(400)]
     assert ffr_phase(Spec("sampled"), 7, [1] * 5) == 0  # nothing is cached: no blocks to shift
+
+
+CPUINFO = """processor\t: 0
+vendor_id\t: AuthenticAMD
+cpu family\t: 26
+model\t\t: 2
+model name\t: AMD EPYC
+stepping\t: 1
+flags\t\t: fpu avx512f
+
+processor\t: 1
+vendor_id\t: GenuineIntel
+model name\t: another block
+"""
+
+
+def test_the_machine_record_names_the_first_cpu_and_what_torch_dispatches_to():
+    assert cpu_identity(CPUINFO) == {"vendor": "AuthenticAMD", "family": "26", "model": "2", "name": "AMD EPYC",
+                                     "stepping": "1"}
+    here = machine()
+    assert set(here) == {"cpu", "cpu_capability", "cores", "threads", "gpu"} and here["cpu"]["name"]
+    assert here["cpu_capability"] == torch.backends.cpu.get_cpu_capability() and here["threads"] == torch.get_num_threads()

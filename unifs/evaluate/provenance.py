@@ -1,6 +1,6 @@
 """What an evaluation records about where its numbers come from: the code (git commit), the
-software (torch and the simulator's versions, from the task's protocol), the device, and the
-schedule's theoretical speedup (FLOPs counted on an untrained copy of the model)."""
+software (torch and the simulator's versions, from the task's protocol), the device and the machine,
+and the schedule's theoretical speedup (FLOPs counted on an untrained copy of the model)."""
 from __future__ import annotations
 
 import subprocess
@@ -11,6 +11,7 @@ import torch
 from unifs.config import Spec
 from unifs.device import pick_device
 from unifs.envs import Protocol
+from unifs.machine import machine
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -47,4 +48,5 @@ def provenance(spec: Spec, protocol: Protocol, intervals: list[int]) -> dict:
 
     per_group = group_costs(spec)
     return {"theoretical_speedup": theoretical_speedup(per_group, intervals), "group_flops": per_group,
-            "versions": versions(protocol), "git_commit": git_commit(), "device": pick_device(spec.train.device).type}
+            "versions": versions(protocol), "git_commit": git_commit(), "device": pick_device(spec.train.device).type,
+            "machine": machine()}

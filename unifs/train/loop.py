@@ -14,6 +14,7 @@ from tqdm import tqdm
 from unifs.atomic import atomic_write_json
 from unifs.config import Spec
 from unifs.errors import RunFailed
+from unifs.machine import machine
 from unifs.run_dirs import CHECKPOINT, TRAIN_LOG, TRAINED, snapshot_path, training_lock
 from unifs.signals import StopRequest, sigterm_interrupts
 from unifs.train.batches import TrainingData
@@ -76,7 +77,9 @@ def train_unlocked(spec: Spec, run_dir: Path, world: World) -> int:
     data = TrainingData(spec, run_dir, world, policy.tokenize)
     opt, sched = build_optimizer(policy, spec)
     ema = WeightAverage(policy, spec.train.ema_decay) if spec.train.ema_decay > 0 else None
-    step, seconds_before = resume(run_dir / CHECKPOINT, policy, opt, sched, data, world, ema)
+    step, seconds_before, machines = resume(run_dir / CHECKPOINT, policy, opt, sched, data, world, ema)
+    if (here := machine()) not in machines:  # a resumed run lists every machine it trained on
+        machines.append(here)
     module: nn.Module = LossOf(policy, spec.train.ffr == "sparse")
     if world.size > 1:
         module = nn.parallel.DistributedDataParallel(module, device_ids=[world.device.index] if world.device.type == "cuda" else None)
@@ -92,7 +95,7 @@ def train_unlocked(spec: Spec, run_dir: Path, world: World) -> int:
             extra = {"ema": ema.state_dict()} if ema else {}
             save_checkpoint(run_dir / CHECKPOINT, model=policy.state_dict(), optimizer=opt.state_dict(),
                             scheduler=sched.state_dict(), step=step, sampler=data.state_dict(),
-                            train_seconds=train_seconds(), **extra)
+                            train_seconds=train_seconds(), machines=machines, **extra)
 
     def snapshot() -> None:
         if world.is_main:
@@ -134,7 +137,7 @@ def train_unlocked(spec: Spec, run_dir: Path, world: World) -> int:
             log.close()
     if world.is_main:
         atomic_write_json(run_dir / TRAINED, {"step": step, "seconds_this_process": round(time.perf_counter() - started, 1),
-                                              "train_seconds": round(train_seconds(), 1)})
+                                              "train_seconds": round(train_seconds(), 1), "machines": machines})
     return step
 
 
@@ -159,10 +162,11 @@ def train_step(module, opt, sched, data: "TrainingData", intervals: list[int], p
 
 
 def resume(path: Path, policy, opt, sched, data: "TrainingData", world: World,
-           ema: WeightAverage | None) -> tuple[int, float]:
-    """(step, training seconds so far) of the checkpoint at `path`, loaded into the objects; (0, 0) if none."""
+           ema: WeightAverage | None) -> tuple[int, float, list[dict]]:
+    """(step, training seconds so far, the machines it trained on) of the checkpoint at `path`, loaded
+    into the objects; (0, 0, []) if none (or [] for a checkpoint older than the machine record)."""
     if not path.is_file():
-        return 0, 0.0
+        return 0, 0.0, []
     ckpt = load_checkpoint(path, world.device)
     policy.load_state_dict(ckpt["model"])
     opt.load_state_dict(ckpt["optimizer"])
@@ -171,4 +175,4 @@ def resume(path: Path, policy, opt, sched, data: "TrainingData", world: World,
     if ema:
         ema.load_state_dict(ckpt["ema"])
     restore_rng_states(ckpt["rng"])
-    return int(ckpt["step"]), float(ckpt.get("train_seconds", 0.0))
+    return int(ckpt["step"]), float(ckpt.get("train_seconds", 0.0)), list(ckpt.get("machines", []))
