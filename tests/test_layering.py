@@ -17,9 +17,10 @@ ROOT = Path(__file__).resolve().parents[1]
 # the part of unifs a module belongs to -> its floor; imports stay on a floor or go down (so config
 # imports nothing of unifs but the ground floor)
 FLOORS = {
-    # the ground floor: exceptions, signals, the device, atomic writes, the command line, results.csv's columns, the torchrun command line
-    "unifs": 0, "unifs.errors": 0, "unifs.signals": 0, "unifs.device": 0, "unifs.atomic": 0, "unifs.cli": 0,
-    "unifs.results_schema": 0, "unifs.torchrun": 0,
+    # the ground floor: exceptions, signals, the device, the machine record, atomic writes, the command line, results.csv's
+    # columns, the torchrun command line
+    "unifs": 0, "unifs.errors": 0, "unifs.signals": 0, "unifs.device": 0, "unifs.machine": 0, "unifs.atomic": 0,
+    "unifs.cli": 0, "unifs.results_schema": 0, "unifs.torchrun": 0,
     "unifs.config": 1,
     "unifs.model": 2, "unifs.envs": 2, "unifs.data": 2, "unifs.run_dirs": 2,
     "unifs.collect": 3,
