@@ -148,7 +148,7 @@ def test_an_axis_value_can_start_its_rows_from_another_experiment(tmp_path):
 
 
 def test_shipped_sweeps_expand_and_validate(tmp_path):
-    counts = {"smoke": (2, 4), "ablation": (16, 16), "seeds": (30, 30), "freq_ratio": (1, 9), "adaptive": (1, 353),
+    counts = {"smoke": (2, 4), "ablation": (16, 16), "seeds": (33, 33), "freq_ratio": (1, 9), "adaptive": (1, 353),
               "delay": (2, 10), "adaptive_lift_colors": (1, 17),
               "adaptive_phase": (1, 12)}
     for name, (n_train, n_eval) in counts.items():
