@@ -14,7 +14,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import statistics
 import sys
 import time
@@ -26,6 +25,7 @@ import torch
 from unifs.cli import run_main, spec_parser
 from unifs.config import load_spec
 from unifs.device import pick_device
+from unifs.machine import processor
 from unifs.model import InferenceEngine, Observation, build_policy
 from unifs.model.flops import group_flops, step_flops, theoretical_speedup, unit_flops
 
@@ -33,7 +33,7 @@ from unifs.model.flops import group_flops, step_flops, theoretical_speedup, unit
 def device_label(device: torch.device) -> str:
     if device.type == "cuda":
         return f"cuda: {torch.cuda.get_device_name(device)}"
-    return f"cpu: {platform.processor() or platform.machine()}, {torch.get_num_threads()} torch threads"
+    return f"cpu: {processor()}, {torch.get_num_threads()} torch threads"
 
 
 def random_episode(policy, steps: int, cams: int, size: int, text: str, batch: int = 1) -> Observation:

@@ -11,8 +11,6 @@ import platform
 from pathlib import Path
 from typing import Any
 
-import torch
-
 CPUINFO = Path("/proc/cpuinfo")
 CPU_FIELDS = {"model name": "name", "vendor_id": "vendor", "cpu family": "family", "model": "model", "stepping": "stepping"}
 
@@ -29,8 +27,15 @@ def cpu_identity(cpuinfo: str) -> dict[str, str]:
     return found
 
 
+def processor() -> str:
+    """The platform's processor name, or its architecture where it names none (Linux often does not)."""
+    return platform.processor() or platform.machine()
+
+
 def machine() -> dict[str, Any]:
-    cpu = cpu_identity(CPUINFO.read_text()) if CPUINFO.is_file() else {"name": platform.processor() or platform.machine()}
+    import torch  # here, so that processor() costs a caller without torch (the expert bench) nothing
+
+    cpu = cpu_identity(CPUINFO.read_text()) if CPUINFO.is_file() else {"name": processor()}
     return {
         "cpu": cpu,
         "cpu_capability": torch.backends.cpu.get_cpu_capability(),

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import json
 import os
-import platform
 import sys
 import time
 from typing import Sequence
@@ -23,6 +22,7 @@ import numpy as np
 from unifs.cli import run_main, spec_parser, with_default_spec
 from unifs.config import load_spec
 from unifs.errors import SpecError
+from unifs.machine import processor
 
 from .experts import FIXED_GRASP, make_expert
 from .expert_rollout import noisy
@@ -83,7 +83,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "success_rate": successes / total, "mean_steps": float(np.mean(lengths)), "render_every": args.render_every,
         "renders": renders, "camera_size": spec.task.camera_size, "cameras": spec.task.cameras,
         "render_quality": spec.task.render_quality, "wall_s": round(wall, 2), "steps_per_s": round(steps / wall, 1),
-        "gl": os.environ.get("MUJOCO_GL"), "cpus": os.cpu_count(), "machine": platform.processor() or platform.machine(),
+        "gl": os.environ.get("MUJOCO_GL"), "cpus": os.cpu_count(), "machine": processor(),
     }
     if len(tasks) > 1:
         report["per_task"] = per_task

@@ -8,6 +8,8 @@ from pathlib import Path
 
 import torch
 
+from unifs.machine import processor
+
 REPO = Path(__file__).resolve().parents[2]
 
 
@@ -40,7 +42,7 @@ def cuda_facts(device: torch.device) -> dict:
 
 
 def cpu_facts() -> dict:
-    return {"name": platform.processor() or platform.machine(), "torch_threads": torch.get_num_threads()}
+    return {"name": processor(), "torch_threads": torch.get_num_threads()}
 
 
 def machine_facts(device: torch.device) -> dict:
