@@ -21,6 +21,7 @@ from unifs.errors import SpecError
 from unifs.sweep.expand import load_sweep
 from unifs.sweep.launch import SlurmLauncher, launcher_of, torchrun
 from unifs.sweep.plan import Job, jobs_of, plan_rows
+from unifs.sweep.schedule import Schedule
 
 ROOT = Path(__file__).resolve().parents[1]
 BASE = ROOT / "experiments" / "unifs.yaml"
@@ -28,10 +29,58 @@ SETTINGS = {"partition": "gpu", "time_min": 240, "gpus_per_node": 1, "cpus_per_t
             "account": "lab"}
 
 
-def job(tmp_path: Path, name: str, command: list[str], kind: str = "eval", processes: int = 1) -> Job:
-    run_dir = tmp_path / "runs" / name
-    return Job(kind=kind, name=name, command=command, run_dir=run_dir, log=run_dir / f"{kind}.out", done=False,
-               processes=processes)
+def job(tmp_path: Path, name: str, command: list[str], kind: str = "eval", processes: int = 1, needs: str = "") -> Job:
+    """A job of its own run directory, or, given `needs`, an evaluation of that training's run directory."""
+    run_dir = tmp_path / "runs" / (needs or name)
+    log = run_dir / (f"{name}.out" if needs else f"{kind}.out")
+    return Job(kind=kind, name=name, command=command, run_dir=run_dir, log=log, done=False, processes=processes,
+               needs=needs)
+
+
+def sweep_of_three(tmp_path: Path) -> tuple[list[Job], list[Job]]:
+    """Trainings a, b (fails, after 3 s) and c, an evaluation of each, and one of a training done before:
+    each job appends its name to a file when it starts."""
+    order = tmp_path / "order"
+    log_start = lambda name: f"open({str(order)!r}, 'a').write({name!r} + ' '); "  # noqa: E731
+    trains = [job(tmp_path, name, python(log_start(name) + f"import sys, time; time.sleep({s}); sys.exit({rc})"),
+                  kind="train") for name, s, rc in (("a", 0.3, 0), ("b", 3, 3), ("c", 0.3, 0))]
+    evals = [job(tmp_path, f"eval-{h}", python(log_start(f"eval-{h}")), needs=h) for h in ("a", "b", "c", "old")]
+    return trains, evals
+
+
+def test_an_evaluation_starts_as_soon_as_its_training_is_done_and_never_after_a_failed_one(tmp_path):
+    from unifs.sweep.launch import LocalLauncher
+
+    trains, evals = sweep_of_three(tmp_path)
+    schedule, reported = Schedule(trains, evals), []
+    LocalLauncher(1).run(schedule, lambda j, rc, s: reported.append((j.name, rc)))
+    assert reported == [("eval-old", 0), ("a", 0), ("eval-a", 0), ("b", 3), ("c", 0), ("eval-c", 0)]
+    assert (tmp_path / "order").read_text().split() == [name for name, _ in reported]
+    assert schedule.skipped == [evals[1]] and schedule.idle
+
+
+def test_two_slots_evaluate_beside_the_training_still_running(tmp_path):
+    """With 2 slots, a's evaluation runs while b trains (b takes 3 s), ahead of c, which waits."""
+    from unifs.sweep.launch import LocalLauncher
+
+    trains, evals = sweep_of_three(tmp_path)
+    schedule, reported = Schedule(trains, evals), []
+    LocalLauncher(2).run(schedule, lambda j, rc, s: reported.append(j.name))
+    started = (tmp_path / "order").read_text().split()
+    assert sorted(started) == sorted(reported) == ["a", "b", "c", "eval-a", "eval-c", "eval-old"]
+    assert started.index("eval-a") < started.index("c") and reported.index("eval-a") < reported.index("b")
+    assert schedule.skipped == [evals[1]]
+
+
+def test_slurm_submits_an_evaluation_when_its_training_is_done_and_never_after_a_failed_one(tmp_path):
+    trains, evals = sweep_of_three(tmp_path)
+    schedule, reported = Schedule(trains, evals), []
+    SlurmLauncher({"cluster": "local", "time_min": 2}, tmp_path / "slurm").run(
+        schedule, lambda j, rc, s: reported.append((j.name, rc)))
+    assert sorted(reported) == [("a", 0), ("b", 3), ("c", 0), ("eval-a", 0), ("eval-c", 0), ("eval-old", 0)]
+    assert reported.index(("eval-a", 0)) > reported.index(("a", 0))
+    assert reported.index(("eval-c", 0)) > reported.index(("c", 0))
+    assert schedule.skipped == [evals[1]] and not evals[1].log.exists()
 
 
 def python(code: str) -> list[str]:
@@ -103,7 +152,7 @@ def test_a_refused_submission_is_reported_and_the_others_still_go(tmp_path, fake
     monkeypatch.setenv("SBATCH_FAIL", "sbatch: error: invalid partition specified: nope")
     jobs = [job(tmp_path, name, python("pass")) for name in ("a", "b")]
     reported = []
-    SlurmLauncher({"partition": "nope"}, tmp_path / "slurm").run(jobs, lambda j, rc, s: reported.append((j.name, rc)))
+    SlurmLauncher({"partition": "nope"}, tmp_path / "slurm").run(Schedule([], jobs), lambda j, rc, s: reported.append((j.name, rc)))
     assert reported == [("a", 1), ("b", 1)]
     assert "invalid partition specified: nope" in jobs[0].log.read_text()
     assert "submission failed" in capsys.readouterr().err
@@ -115,7 +164,7 @@ def test_local_cluster_runs_the_jobs_and_reports_each_failure(tmp_path):
             job(tmp_path, "lost", ["/nonexistent/python", "-c", "pass"])]  # the submitit job itself raises
     reported = {}
     SlurmLauncher({"cluster": "local", "time_min": 2}, tmp_path / "slurm").run(
-        jobs, lambda j, rc, s: reported.update({j.name: rc}))
+        Schedule([], jobs), lambda j, rc, s: reported.update({j.name: rc}))
     assert reported == {"ok": 0, "exit3": 3, "lost": 1}
     assert "hello from a job" in jobs[0].log.read_text()
     lost = jobs[2].log.read_text()
@@ -135,7 +184,7 @@ def test_ctrl_c_cancels_the_jobs_still_running(tmp_path):
         raise KeyboardInterrupt  # as Ctrl-C in the runner while it waits
 
     with pytest.raises(KeyboardInterrupt):
-        SlurmLauncher({"cluster": "local", "time_min": 10}, tmp_path / "slurm").run([sleeper, quick], interrupt)
+        SlurmLauncher({"cluster": "local", "time_min": 10}, tmp_path / "slurm").run(Schedule([], [sleeper, quick]), interrupt)
     pid = int(pid_file.read_text())
     try:
         deadline = time.monotonic() + 60
@@ -213,7 +262,7 @@ def test_a_stopped_local_sweep_stops_its_jobs_and_starts_no_other(tmp_path):
     reported, before = [], signal.getsignal(signal.SIGTERM)
     threading.Thread(target=stop_when_started, daemon=True).start()
     with pytest.raises(KeyboardInterrupt):  # a job that missed the SIGTERM would sleep on and exit 0
-        LocalLauncher(1).run(jobs, lambda j, rc, s: reported.append((j.name, rc)))
+        LocalLauncher(1).run(Schedule([], jobs), lambda j, rc, s: reported.append((j.name, rc)))
     assert stopped.exists() and reported == [("long", 3)]
     assert not jobs[1].log.exists()
     assert signal.getsignal(signal.SIGTERM) is before  # the handler is only the sweep's while it runs

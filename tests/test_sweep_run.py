@@ -69,8 +69,8 @@ def test_killed_sweep_restarts_without_redoing_finished_runs(demos, tmp_path):
     # Ctrl-C in its handler (130), in its imports (-2), or before it started (-15): stopped, not failed
     assert re.search(r"train UniFS \(\w+\): stopped \(exit (130|-2|-15)\), resumable", stopped_output), stopped_output
     assert "FAILED" not in stopped_output
-    # a stopped sweep still writes its results: here no row is evaluated yet
-    assert (tmp_path / "out" / "mini" / "results.md").read_text().startswith("0 of 2 rows evaluated.")
+    # a stopped sweep still writes its results: the finished training was evaluated before the next one started
+    assert (tmp_path / "out" / "mini" / "results.md").read_text().startswith("1 of 2 rows evaluated.")
     before = commands_run(tmp_path / "runs")
     done = run(sweep_cmd(sweep, tmp_path), timeout=600)
     assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]

@@ -1,8 +1,8 @@
 """python -m unifs.sweep sweeps/NAME.yaml [key=value ...] [--jobs N] [--rows GLOB] [--dry-run] [--launcher local|slurm] [--runs-dir runs] [--out DIR]
 
 Prints the plan (every job, what it trains or evaluates, the demos it collects first, the expected
-wall time from the job times of runs already measured), trains what is missing, evaluates every row,
-and writes results.{csv,md} and the analysis tables and plots into sweeps_out/NAME/ (--out DIR).
+wall time from the job times of runs already measured), trains what is missing, evaluates every row
+(each as soon as its training has finished), and writes results.{csv,md} and the analysis tables and plots into sweeps_out/NAME/ (--out DIR).
 Trained runs live in runs/<training hash>, the same directory `make run` and `python -m unifs.train`
 use, and are shared across sweeps; a rerun redoes nothing finished. Exits 1 when any job failed (the
 others still run).
@@ -25,6 +25,7 @@ from unifs.sweep.expand import load_sweep
 from unifs.sweep.launch import launcher_of
 from unifs.sweep.plan import Job, describe, jobs_of, plan_rows, select_rows
 from unifs.sweep.results import write_results
+from unifs.sweep.schedule import Schedule
 
 
 class Progress:
@@ -128,16 +129,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     out_dir.mkdir(parents=True, exist_ok=True)
     launcher = launcher_of(sweep.launcher, args.launcher, args.jobs, out_dir)
-    todo_train = [j for j in trains if not j.done]
-    progress = Progress(todo_train + [j for j in evals if not j.done], launcher.parallel)
+    schedule = Schedule([j for j in trains if not j.done], [j for j in evals if not j.done])
+    progress = Progress([j for j in trains + evals if not j.done], launcher.parallel)
     try:
-        launcher.run(todo_train, progress)
-        failed_hashes = {j.run_dir.name for j in progress.failed}
-        launcher.run([j for j in evals if not j.done and j.needs not in failed_hashes], progress)
+        launcher.run(schedule, progress)
     finally:  # a stopped sweep still writes the rows evaluated so far
         rows = write_results(out_dir, planned)
     failed_analyses = run_analysis(out_dir, rows)
-    skipped = sum(1 for j in evals if not j.done and j.needs in failed_hashes)
+    skipped = len(schedule.skipped)
     print(f"results: {out_dir / 'results.csv'} ({len(rows)} of {len(planned)} rows); "
           f"this run took {(time.time() - started) / 60:.1f} min")
     if progress.failed or skipped:

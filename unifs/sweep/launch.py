@@ -23,6 +23,7 @@ from typing import Any, Callable
 from unifs.errors import SpecError
 from unifs.signals import sigterm_interrupts
 from unifs.sweep.plan import Job
+from unifs.sweep.schedule import Schedule
 from unifs.torchrun import torchrun_command
 
 Report = Callable[[Job, int, float], None]
@@ -73,26 +74,45 @@ class LocalLauncher:
         self.threads = max(1, (os.cpu_count() or 1) // self.jobs)
         self.running: set[subprocess.Popen] = set()
         self.lock = threading.Lock()
+        self.changed = threading.Condition()  # a job finished, or the sweep is stopping
         self.stopping = False
 
-    def run(self, jobs: list[Job], report: Report) -> None:
-        def one(job: Job) -> None:
-            if self.stopping:
-                return
-            t0 = time.time()
-            threads = max(1, self.threads // job.processes)  # a torchrun job's processes share its cores
-            rc = run_logged(torchrun(job), job.log, threads, started=self.track)
-            report(job, rc, time.time() - t0)
-
+    def run(self, schedule: Schedule, report: Report) -> None:
         pool = ThreadPoolExecutor(self.jobs)
         try:
             with sigterm_interrupts():
-                list(pool.map(one, jobs))
+                for worker in [pool.submit(self.work, schedule, report) for _ in range(self.jobs)]:
+                    worker.result()
         except KeyboardInterrupt:
             self.stop_running()
             raise
         finally:
             pool.shutdown(wait=True, cancel_futures=True)
+
+    def work(self, schedule: Schedule, report: Report) -> None:
+        """One of the N slots: runs jobs until the schedule is over or the sweep is stopped."""
+        while (job := self.take(schedule)) is not None:
+            t0 = time.time()
+            threads = max(1, self.threads // job.processes)  # a torchrun job's processes share its cores
+            try:
+                rc = run_logged(torchrun(job), job.log, threads, started=self.track)
+            except BaseException:  # e.g. the command cannot start: no slot starts another job
+                self.stop_running()
+                raise
+            with self.changed:  # one slot at a time updates the schedule and the progress report
+                schedule.finished(job, rc)
+                report(job, rc, time.time() - t0)
+                self.changed.notify_all()
+
+    def take(self, schedule: Schedule) -> Job | None:
+        """The next job, waiting while only a running training could release one; None: stop this slot."""
+        with self.changed:
+            while not self.stopping:
+                job = schedule.next()
+                if job is not None or schedule.idle:
+                    return job
+                self.changed.wait()
+            return None
 
     def track(self, proc: subprocess.Popen) -> None:
         with self.lock:
@@ -107,6 +127,8 @@ class LocalLauncher:
             for proc in self.running:
                 if proc.poll() is None:
                     proc.terminate()
+        with self.changed:
+            self.changed.notify_all()
 
 
 def run_in_subprocess(command: list[str], log_path: str, cwd: str) -> int:
@@ -170,7 +192,8 @@ def make_executor(folder: Path, cluster: str = "slurm"):
 
 
 class SlurmLauncher:
-    """Submits each job as a Slurm job with submitit; waits for all of them, reporting as they finish."""
+    """Submits each job as a Slurm job with submitit as soon as the schedule lets it start (an evaluation
+    when its training has finished), and reports each job as it finishes."""
 
     parallel = 0  # every job is submitted at once (the ETA assumes the cluster runs them together)
 
@@ -187,28 +210,41 @@ class SlurmLauncher:
         executor.update_parameters(**job_parameters(self.parameters, job))
         return executor.submit(run_in_subprocess, torchrun(job), str(job.log.resolve()), os.getcwd())
 
-    def run(self, jobs: list[Job], report: Report) -> None:
+    def run(self, schedule: Schedule, report: Report) -> None:
         submitted: dict[str, tuple[Job, float, Any]] = {}
         try:
-            for job in jobs:
-                self.submit_or_report(job, submitted, report)
-            handles = [handle for _, _, handle in submitted.values()]
-            for handle in self.submitit.helpers.as_completed(handles, poll_frequency=POLL_S):
-                job, t0, _ = submitted[handle.job_id]
-                report(job, self.outcome(job, handle), time.time() - t0)
+            self.submit_ready(schedule, submitted, report)
+            while submitted:
+                done = [job_id for job_id, (_, _, handle) in submitted.items() if handle.done()]
+                if not done:
+                    time.sleep(POLL_S)
+                for job_id in done:
+                    job, t0, handle = submitted.pop(job_id)
+                    self.finish(job, self.outcome(job, handle), t0, schedule, report)
+                self.submit_ready(schedule, submitted, report)
         except KeyboardInterrupt:  # Ctrl-C stops the sweep's jobs, as it does locally; a rerun resumes them
             for _, _, handle in submitted.values():
                 if not handle.done():
                     handle.cancel(check=False)
             raise
 
-    def submit_or_report(self, job: Job, submitted: dict, report: Report) -> None:
+    def submit_ready(self, schedule: Schedule, submitted: dict, report: Report) -> None:
+        """Every job the schedule can start now (a cluster runs them together)."""
+        while (job := schedule.next()) is not None:
+            self.submit_or_report(job, submitted, schedule, report)
+
+    @staticmethod
+    def finish(job: Job, rc: int, t0: float, schedule: Schedule, report: Report) -> None:
+        schedule.finished(job, rc)
+        report(job, rc, time.time() - t0)
+
+    def submit_or_report(self, job: Job, submitted: dict, schedule: Schedule, report: Report) -> None:
         errors = self.submitit.core.utils
         t0 = time.time()
         try:
             handle = self.submit(job)
         except (errors.FailedJobError, errors.FailedSubmissionError) as err:  # e.g. sbatch refused it
-            report(job, not_finished(job, f"submission failed: {err}"), time.time() - t0)
+            self.finish(job, not_finished(job, f"submission failed: {err}"), t0, schedule, report)
             return
         submitted[handle.job_id] = (job, t0, handle)
 
