@@ -117,6 +117,43 @@ def test_image_cache_matches_lazy_reads(tmp_path):
     np.testing.assert_array_equal(lazy.images(1, steps), cached.images(1, steps))
 
 
+def rewritten(src, dst, change=None) -> None:
+    """`src` copied object by object into `dst`, in reverse order and gzip-compressed (other bytes,
+    the same contents); `change(name, value)` may alter a dataset's value on the way."""
+    with h5py.File(src) as f, h5py.File(dst, "w") as g:
+        names = []
+        f.visit(names.append)
+        for name in reversed(names):
+            obj = f[name]
+            if isinstance(obj, h5py.Dataset):
+                value = obj[()] if change is None else change(name, obj[()])
+                g.create_dataset(name, data=value, compression="gzip")
+            else:
+                g.require_group(name)
+            g[name].attrs.update(obj.attrs)
+        g.attrs.update(f.attrs)
+
+
+def test_content_digest_is_the_demos_not_the_bytes(tmp_path):
+    from unifs.data.digest import content_digest
+
+    write_unifs(tmp_path / "a.hdf5", [12, 5])
+    rewritten(tmp_path / "a.hdf5", tmp_path / "same.hdf5")
+    assert (tmp_path / "a.hdf5").read_bytes() != (tmp_path / "same.hdf5").read_bytes()
+    assert content_digest(tmp_path / "same.hdf5") == content_digest(tmp_path / "a.hdf5")
+
+    def nudge(name, value):  # one action of one demo, by the smallest step a float64 takes
+        if name == "data/demo_1/actions":
+            value = value.copy()
+            value[3, 0] = np.nextafter(value[3, 0], 2.0)
+        return value
+
+    rewritten(tmp_path / "a.hdf5", tmp_path / "other.hdf5", nudge)
+    assert content_digest(tmp_path / "other.hdf5") != content_digest(tmp_path / "a.hdf5")
+    write_unifs(tmp_path / "b.hdf5", [12, 5], instruction="lift the blue cube")  # an attribute differs
+    assert content_digest(tmp_path / "b.hdf5") != content_digest(tmp_path / "a.hdf5")
+
+
 def test_bad_files(tmp_path):
     with pytest.raises(SpecError, match="missing.hdf5: no such demo file"):
         DemoDataset(tmp_path / "missing.hdf5", CAMS)

@@ -16,7 +16,8 @@ import torch
 from proc_helpers import PYTHON, child_env, finish, run, start, wait_for
 from unifs.collect import ensure_dataset
 from unifs.config import load_spec
-from unifs.errors import SpecError
+from unifs.data.digest import content_digest
+from unifs.errors import RunFailed, SpecError
 from unifs.evaluate import snapshots
 from unifs.evaluate.runner import evaluate
 from unifs.machine import machine
@@ -91,8 +92,22 @@ def test_interrupted_training_resumes_to_the_same_weights(demos, tmp_path, monke
     assert [r["step"] for r in log_rows(cut)] == ["1", "2", "3", "4", "5", "6"]
     assert json.loads((whole / "trained.json").read_text())["machines"] == [machine()]
     assert json.loads((cut / "trained.json").read_text())["machines"] == [other, machine()]  # each machine once
+    assert json.loads((cut / "trained.json").read_text())["demos"] == {str(demos): content_digest(demos)}
     assert [r["loss"] for r in log_rows(cut)] == [r["loss"] for r in log_rows(whole)]
     assert set(log_rows(cut)[0]) >= {"step", "loss", "level_0", "level_4", "lr", "step_s", "samples_per_s"}
+
+
+def test_a_checkpoint_trained_on_other_demos_refuses_to_resume(demos, tmp_path):
+    """As if the demo file had been collected again, with other contents, since the checkpoint."""
+    spec = spec_for(demos, tmp_path / "run", "train.steps=4", "train.checkpoint_every=2")
+    run_dir = train_run(spec)
+    ckpt = torch.load(run_dir / CHECKPOINT, weights_only=False)
+    assert ckpt["demos"] == {str(demos): content_digest(demos)}
+    torch.save({**ckpt, "step": 2, "demos": {str(demos): "0123456789abcdef"}}, run_dir / CHECKPOINT)
+    (run_dir / "trained.json").unlink()
+    with pytest.raises(RunFailed, match=rf"{re.escape(str(demos))} \(content digest 0123456789abcdef then, "
+                                        rf"{content_digest(demos)} now\).*delete the checkpoint"):
+        loop.train(spec, run_dir)
 
 
 def test_interval1_steps_train_every_group_at_every_position_first(demos, tmp_path):

@@ -2,6 +2,7 @@
 
     loader = build_loader(spec, path)      # loader.next_batch() -> dict (see loader.py)
     loader = build_loader(spec, [path, ...])   # several files (a suite): one task, one instruction each
+    python -m unifs.data.digest FILE...        # a file's content digest, as trained.json records it
 
 Reads demo files only: never imports unifs.model, unifs.envs or unifs.collect (which finds a
 spec's demo file and collects it with the simulator when missing: unifs.collect.ensure_dataset).

@@ -15,6 +15,7 @@ import torch
 from unifs.collect import dataset_paths, ensure_datasets
 from unifs.config import Spec
 from unifs.data import build_loader
+from unifs.data.digest import content_digest
 from unifs.errors import SpecError
 from unifs.model.inputs import Observation
 from unifs.model.tokenizer import tokenised_alike
@@ -38,9 +39,12 @@ class TrainingData:
         if world.is_main:
             ensure_datasets(spec)  # collects the demos first when a file is missing
         barrier(world)
-        self.loader = build_loader(spec, dataset_paths(spec))
+        paths = dataset_paths(spec)
+        self.loader = build_loader(spec, paths)
+        self.demo_digests: dict[str, str] = {}  # demo file -> content digest (the main process's record)
         if world.is_main:
             self.loader.normalizer.save(run_dir / NORMALIZATION)
+            self.demo_digests = {str(p): content_digest(p) for p in paths}
         self.part = slice(world.rank * per, (world.rank + 1) * per)
         self.text_ids = tokenize(self.loader.dataset.instructions)  # (tasks, L): row t for a trajectory of task t
         refuse_instructions_tokenised_alike(self.loader.dataset.instructions, self.text_ids, spec)

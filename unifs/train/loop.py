@@ -77,9 +77,13 @@ def train_unlocked(spec: Spec, run_dir: Path, world: World) -> int:
     data = TrainingData(spec, run_dir, world, policy.tokenize)
     opt, sched = build_optimizer(policy, spec)
     ema = WeightAverage(policy, spec.train.ema_decay) if spec.train.ema_decay > 0 else None
-    step, seconds_before, machines = resume(run_dir / CHECKPOINT, policy, opt, sched, data, world, ema)
+    step, seconds_before, trained_on = resume(run_dir / CHECKPOINT, policy, opt, sched, data, world, ema)
+    machines = trained_on.get("machines", [])
     if (here := machine()) not in machines:  # a resumed run lists every machine it trained on
         machines.append(here)
+    if world.is_main:
+        refuse_other_demos(trained_on.get("demos", {}), data.demo_digests, run_dir)
+    demos = data.demo_digests
     module: nn.Module = LossOf(policy, spec.train.ffr == "sparse")
     if world.size > 1:
         module = nn.parallel.DistributedDataParallel(module, device_ids=[world.device.index] if world.device.type == "cuda" else None)
@@ -95,7 +99,7 @@ def train_unlocked(spec: Spec, run_dir: Path, world: World) -> int:
             extra = {"ema": ema.state_dict()} if ema else {}
             save_checkpoint(run_dir / CHECKPOINT, model=policy.state_dict(), optimizer=opt.state_dict(),
                             scheduler=sched.state_dict(), step=step, sampler=data.state_dict(),
-                            train_seconds=train_seconds(), machines=machines, **extra)
+                            train_seconds=train_seconds(), machines=machines, demos=demos, **extra)
 
     def snapshot() -> None:
         if world.is_main:
@@ -137,7 +141,8 @@ def train_unlocked(spec: Spec, run_dir: Path, world: World) -> int:
             log.close()
     if world.is_main:
         atomic_write_json(run_dir / TRAINED, {"step": step, "seconds_this_process": round(time.perf_counter() - started, 1),
-                                              "train_seconds": round(train_seconds(), 1), "machines": machines})
+                                              "train_seconds": round(train_seconds(), 1), "machines": machines,
+                                              "demos": demos})
     return step
 
 
@@ -162,11 +167,11 @@ def train_step(module, opt, sched, data: "TrainingData", intervals: list[int], p
 
 
 def resume(path: Path, policy, opt, sched, data: "TrainingData", world: World,
-           ema: WeightAverage | None) -> tuple[int, float, list[dict]]:
-    """(step, training seconds so far, the machines it trained on) of the checkpoint at `path`, loaded
-    into the objects; (0, 0, []) if none (or [] for a checkpoint older than the machine record)."""
+           ema: WeightAverage | None) -> tuple[int, float, dict]:
+    """(step, training seconds so far, what it trained on: "machines" and "demos") of the checkpoint at
+    `path`, loaded into the objects; (0, 0, {}) if none. A checkpoint older than a record lacks its key."""
     if not path.is_file():
-        return 0, 0.0, []
+        return 0, 0.0, {}
     ckpt = load_checkpoint(path, world.device)
     policy.load_state_dict(ckpt["model"])
     opt.load_state_dict(ckpt["optimizer"])
@@ -175,4 +180,15 @@ def resume(path: Path, policy, opt, sched, data: "TrainingData", world: World,
     if ema:
         ema.load_state_dict(ckpt["ema"])
     restore_rng_states(ckpt["rng"])
-    return int(ckpt["step"]), float(ckpt.get("train_seconds", 0.0)), list(ckpt.get("machines", []))
+    trained_on = {key: ckpt[key] for key in ("machines", "demos") if key in ckpt}
+    return int(ckpt["step"]), float(ckpt.get("train_seconds", 0.0)), trained_on
+
+
+def refuse_other_demos(before: dict[str, str], now: dict[str, str], run_dir: Path) -> None:
+    """A resumed run must read the demos its checkpoint was trained on (a file collected again, or on
+    another machine, can differ); `before` is empty for a fresh run or a checkpoint older than the record."""
+    changed = [f"{path} (content digest {before.get(path, 'none')} then, {now.get(path, 'none')} now)"
+               for path in sorted(set(before) | set(now)) if before and before.get(path) != now.get(path)]
+    if changed:
+        raise RunFailed(f"{run_dir / CHECKPOINT} was trained on other demos: {'; '.join(changed)}. Put those files "
+                        f"back to resume, or delete the checkpoint to train from step 0 on these")
