@@ -2,8 +2,9 @@
 
 The component ablation as paper Table 3: one row per component row of the sweep (FSA/LVI/MLS marks),
 success rate (%) per task, average success over tasks, average latency (ms); mean ± standard error
-over training seeds where a cell has several; the best value of each column in bold (highest success,
-lowest latency, compared as printed). A suite (lift_colors, a LIBERO suite) gets one column per task
+over training seeds where a cell has several, and their number (n) after a cell with fewer seeds than
+its column's others; the best value of each column in bold (highest success, lowest latency, compared as
+printed, among the cells with the most seeds). A suite (lift_colors, a LIBERO suite) gets one column per task
 and its mean over them, the paper's Table 1 number (--suite-means: only the mean); the average counts
 a suite once, by its mean. Reads results.csv; writes ablation.md and ablation.tex.
 """
@@ -117,11 +118,22 @@ def number(e: Estimate | None, pm: str) -> str:
     return f"{e.mean:.1f}" if e.se is None else f"{e.mean:.1f}{pm}{e.se:.1f}"
 
 
+def most_seeds(cells: list[Estimate | None]) -> int:
+    return max((e.n for e in cells if e is not None), default=0)
+
+
 def best(cells: list[Estimate | None], higher: bool) -> float | None:
-    shown = [round(e.mean, 1) for e in cells if e is not None]
+    """The best value as printed, among the cells with the most seeds (one seed's luck is not a mean's)."""
+    full = most_seeds(cells)
+    shown = [round(e.mean, 1) for e in cells if e is not None and e.n == full]
     if not shown:
         return None
     return max(shown) if higher else min(shown)
+
+
+def fewer_seeds(e: Estimate | None, full: int) -> str:
+    """' (n = k)' after a cell with fewer seeds than the most in its column (a sweep run in part)."""
+    return f" (n = {e.n})" if e is not None and e.n < full else ""
 
 
 def columns(table: Table) -> list[tuple[list[Estimate | None], bool]]:
@@ -136,11 +148,16 @@ def cell_texts(table: Table, pm: str, bold: Callable[[str], str]) -> list[list[s
     """Formatted numeric cells, row-major, best of each column in bold."""
     out = [[] for _ in table.rows]
     for cells, higher in columns(table):
-        top = best(cells, higher)
+        top, full = best(cells, higher), most_seeds(cells)
         for i, e in enumerate(cells):
             text = number(e, pm)
-            out[i].append(bold(text) if e is not None and round(e.mean, 1) == top else text)
+            top_cell = e is not None and e.n == full and round(e.mean, 1) == top
+            out[i].append((bold(text) if top_cell else text) + fewer_seeds(e, full))
     return out
+
+
+def uneven_seeds(table: Table) -> bool:
+    return any(fewer_seeds(e, most_seeds(cells)) for cells, _ in columns(table) for e in cells)
 
 
 def episodes_text(episodes: list[int]) -> str:
@@ -162,6 +179,9 @@ def caption(table: Table, pm: str) -> str:
                 "group's (the paper's mean: 1)." if any(weight_text(r) for r in table.rows) else "")
     phased = (f" {PHASED_MARK} trained with sampled FFR block phases (train.ffr_phase, beyond the paper)."
               if any(samples_phases(r) for r in table.rows) else "")
+    if uneven_seeds(table):
+        return (f"{head} {tail}{weighted}{phased} A cell with fewer seeds than its column's others gives their "
+                "number (n); the best per column, in bold, is chosen among the cells with the most seeds.")
     return f"{head} {tail}{weighted}{phased} Best per column in bold."
 
 

@@ -111,6 +111,20 @@ def test_ablation_single_seed_plain_values(tmp_path: Path) -> None:
     assert "Training seed 0; 10 evaluation episodes per cell." in md[-1]
 
 
+def test_a_cell_with_fewer_seeds_says_so_and_is_never_the_bold_best(tmp_path: Path) -> None:
+    """A sweep run in part: +FSA has seed 0 only, with the column's highest value."""
+    rows = [r for r in seeded_rows() if r["task"] == "libero_spatial" and (r["row"] != "+FSA" or r["train_seed"] == 0)]
+    rows = [{**r, "success_rate": 1.0, "successes": 20} if r["row"] == "+FSA" else r for r in rows]
+    sweep = write_results(tmp_path / "part", rows)
+    assert ablation_table.main([str(sweep)]) == 0
+    md = (sweep / "analysis" / "ablation.md").read_text().splitlines()
+    assert md[3] == "| +FSA | ✓ | – | – | 100.0 (n = 1) | 100.0 (n = 1) | 22.0 (n = 1) |"
+    assert md[4] == "| UniFS | ✓ | ✓ | ✓ | **98.3 ± 1.7** | **98.3 ± 1.7** | **22.0 ± 0.0** |"
+    assert "gives their number (n); the best per column, in bold, is chosen among the cells with the most seeds" in md[-1]
+    tex = (sweep / "analysis" / "ablation.tex").read_text()
+    assert r"100.0 (n = 1) & 100.0 (n = 1) & 22.0 (n = 1) \\ % +FSA" in tex
+
+
 def test_ablation_marks_a_row_that_weights_mls_down(tmp_path: Path) -> None:
     """results.csv with the mls_weight column (written since components.mls_weight): a weighted row's MLS mark
     carries its weight, the paper's mean (1) and a file without the column keep the plain mark."""
