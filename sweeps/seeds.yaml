@@ -3,8 +3,9 @@
 # Lift: all four ablation rows, UniFS with MLS weighted 0.1 (experiments/unifs_mls_w01.yaml) and the same
 # with sampled FFR phases (what `make run` trains, experiments/unifs_mls_w01_phase.yaml), and +FSA+LVI
 # with sampled phases, the row that differs from `make run`'s recipe by MLS alone (+FSA+LVI trains at
-# phase 0). Stack: the baseline, +FSA+LVI, UniFS and `make run`'s recipe (+FSA's collapse is clear on
-# Lift). Swap: left out until a row places its first cube in >= 50 % of episodes (docs/results.md). Every
+# phase 0). Stack: the baseline, +FSA+LVI, UniFS and `make run`'s recipe (+FSA is left out there: at the
+# previous default it collapsed on Lift; at this recipe it loses 6 points, docs/results.md).
+# Swap: left out until a row places its first cube in >= 50 % of episodes (docs/results.md). Every
 # cell is evaluated on the same 100 episodes, so rows are paired: seeds 180000 - 180099, never used before
 # 2026-12-21 (100000 - 100099, the earlier choice, chose the weight).
 # Run it in segments, e.g. --jobs 2 --rows 'baseline/lift/*' --rows 'UniFS-w0.1-phase/lift/*' (the first,
