@@ -2,7 +2,8 @@
 
 Prints the plan (every job, what it trains or evaluates, the demos it collects first, the expected
 wall time from the job times of runs already measured), trains what is missing, evaluates every row
-(each as soon as its training has finished), and writes results.{csv,md} and the analysis tables and plots into sweeps_out/NAME/ (--out DIR).
+(each as soon as its training has finished), and writes results.{csv,md} and the analysis tables and
+plots into sweeps_out/NAME/ (--out DIR).
 Trained runs live in runs/<training hash>, the same directory `make run` and `python -m unifs.train`
 use, and are shared across sweeps; a rerun redoes nothing finished. Exits 1 when any job failed (the
 others still run).

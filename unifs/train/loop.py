@@ -187,8 +187,10 @@ def resume(path: Path, policy, opt, sched, data: "TrainingData", world: World,
 def refuse_other_demos(before: dict[str, str], now: dict[str, str], run_dir: Path) -> None:
     """A resumed run must read the demos its checkpoint was trained on (a file collected again, or on
     another machine, can differ); `before` is empty for a fresh run or a checkpoint older than the record."""
+    if not before:
+        return
     changed = [f"{path} (content digest {before.get(path, 'none')} then, {now.get(path, 'none')} now)"
-               for path in sorted(set(before) | set(now)) if before and before.get(path) != now.get(path)]
+               for path in sorted(set(before) | set(now)) if before.get(path) != now.get(path)]
     if changed:
         raise RunFailed(f"{run_dir / CHECKPOINT} was trained on other demos: {'; '.join(changed)}. Put those files "
                         f"back to resume, or delete the checkpoint to train from step 0 on these")
