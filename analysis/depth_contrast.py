@@ -8,7 +8,9 @@ evaluation (every group recomputed at every step), the mean over its transitions
 the shallow to the deep layer, the median contrast, the episodes with a contrast > 0 and a two-sided sign
 test of their count. Then each evaluation against its reference (--vs: one for all, or one per input, in
 order), paired by episode seed: the median difference of the contrasts and the Wilcoxon signed-rank p,
-Holm-corrected over the pairs. A cached evaluation is refused: its per-step drift is zero between a
+Holm-corrected over the pairs. With two or more
+inputs and references, also a test whose unit is the training: the evaluations' median contrasts,
+inputs against references (exact Mann-Whitney). A cached evaluation is refused: its per-step drift is zero between a
 layer's refreshes by construction. Writes depth_contrast.md, depth_contrast.csv and
 depth_contrast_paired.csv.
 """
@@ -128,13 +130,35 @@ def pairs(inputs: list[Contrast], refs: list[Contrast]) -> list[tuple[Contrast, 
     return list(zip(inputs, refs))
 
 
+@dataclass
+class AcrossTrainings:
+    """The inputs' median contrasts against the references', one value per evaluation (training): the test
+    whose unit is the training, not the episode (episodes of one training are not independent trainings)."""
+    inputs: list[float]
+    references: list[float]
+    u: float
+    p: float                # exact two-sided Mann-Whitney
+    smallest_p: float       # the smallest p these group sizes allow
+
+
+def across_trainings(inputs: list[Contrast], refs: list[Contrast]) -> AcrossTrainings | None:
+    """None unless there are at least two distinct inputs and two distinct references."""
+    a = [float(np.nanmedian(c.contrast)) for c in {c.path: c for c in inputs}.values()]
+    b = [float(np.nanmedian(c.contrast)) for c in {c.path: c for c in refs}.values()]
+    if len(a) < 2 or len(b) < 2:
+        return None
+    test = stats.mannwhitneyu(a, b, alternative="two-sided", method="exact")
+    return AcrossTrainings(a, b, float(test.statistic), float(test.pvalue), min(1.0, 2 / math.comb(len(a) + len(b), len(a))))
+
+
 def summary_row(c: Contrast) -> list[object]:
     above, n, p = c.sign_test()
     return [c.name, str(c.path), n, *(f"{m:.6g}" for m in np.nanmedian(c.means, axis=0)),
             f"{np.nanmedian(c.contrast):.6g}", above, f"{p:.6g}"]
 
 
-def markdown(contrasts: list[Contrast], comparisons: list[tuple[Contrast, Contrast, tuple[int, float, float], float]]) -> str:
+def markdown(contrasts: list[Contrast], comparisons: list[tuple[Contrast, Contrast, tuple[int, float, float], float]],
+             trainings: AcrossTrainings | None) -> str:
     layers = contrasts[0].layers
     lines = ["| evaluation | episodes | " + " | ".join(layers) + " | depth contrast, median | episodes with "
              "contrast > 0 | sign test p |", "|---" * (len(layers) + 5) + "|"]
@@ -148,6 +172,12 @@ def markdown(contrasts: list[Contrast], comparisons: list[tuple[Contrast, Contra
                   "|---|---|---|---|---|---|"]
         lines += [f"| {a.name} | {r.name} | {n} | {m:+.2f} | {p:.2g} | {h:.2g} |"
                   for a, r, (n, m, p), h in comparisons]
+    if trainings is not None:
+        t = trainings
+        lines += ["", f"Across trainings (each evaluation's median contrast; the {len(t.inputs)} inputs against the "
+                  f"{len(t.references)} references, exact two-sided Mann-Whitney): "
+                  f"{', '.join(f'{v:+.2f}' for v in t.inputs)} against {', '.join(f'{v:+.2f}' for v in t.references)}, "
+                  f"U = {t.u:g}, p = {t.p:.2g} (the smallest p these numbers of trainings allow: {t.smallest_p:.2g})."]
     return "\n".join(lines) + "\n"
 
 
@@ -191,7 +221,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                write_csv(out / "depth_contrast_paired.csv", PAIRED_HEADER,
                          [[a.name, r.name, n, f"{m:.6g}", f"{p:.6g}", f"{h:.6g}"] for a, r, (n, m, p), h in comparisons])]
     md = out / "depth_contrast.md"
-    atomic_write_text(md, markdown(unique, comparisons))
+    atomic_write_text(md, markdown(unique, comparisons, across_trainings(inputs, refs)))
     print(md.read_text(), end="")
     for path in written + [md]:
         print(f"wrote {path}")

@@ -129,3 +129,15 @@ def test_the_command_exits_2_with_one_line_and_writes_nothing_for_a_cached_evalu
     assert "Traceback" not in p.stderr and len(p.stderr.strip().splitlines()) == 1
     assert p.stderr.startswith("error: ") and "eval.schedule=ratio_1x" in p.stderr
     assert not (tmp_path / "o").exists()
+
+
+def test_across_trainings_tests_the_evaluations_medians_and_says_the_smallest_p(tmp_path: Path) -> None:
+    seeds = [10, 11, 12, 13]
+    load = lambda name, means: depth_contrast.load_contrast(make_eval(tmp_path / name, "f", means, seeds), None, None)
+    lower = [load(f"u{i}", [(m[0], m[1], m[2] * f) for m in UNIFS]) for i, f in enumerate((0.5, 0.6, 0.7))]
+    higher = [load(f"b{i}", [(m[0], m[1], m[2] * f) for m in BASE]) for i, f in enumerate((1.0, 1.1, 1.2))]
+    t = depth_contrast.across_trainings(lower, higher)
+    assert t.u == 0 and t.p == pytest.approx(0.1) and t.smallest_p == pytest.approx(0.1)  # 2 / C(6, 3)
+    assert t.inputs == pytest.approx([float(np.median(c.contrast)) for c in lower])
+    assert depth_contrast.across_trainings(lower, higher[:1]) is None
+    assert depth_contrast.across_trainings(lower, [higher[0], higher[0]]) is None  # one training given twice
