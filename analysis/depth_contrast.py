@@ -8,11 +8,10 @@ evaluation (every group recomputed at every step), the mean over its transitions
 the shallow to the deep layer, the median contrast, the episodes with a contrast > 0 and a two-sided sign
 test of their count. Then each evaluation against its reference (--vs: one for all, or one per input, in
 order), paired by episode seed: the median difference of the contrasts and the Wilcoxon signed-rank p,
-Holm-corrected over the pairs. With two or more
-inputs and references, also a test whose unit is the training: the evaluations' median contrasts,
-inputs against references (exact Mann-Whitney). A cached evaluation is refused: its per-step drift is zero between a
-layer's refreshes by construction. Writes depth_contrast.md, depth_contrast.csv and
-depth_contrast_paired.csv.
+Holm-corrected over the pairs. With two or more inputs and references, also a test whose unit is the
+training: the evaluations' median contrasts, inputs against references (exact Mann-Whitney). A cached
+evaluation is refused: its per-step drift is zero between a layer's refreshes by construction. Writes
+depth_contrast.md, depth_contrast.csv and depth_contrast_paired.csv.
 """
 from __future__ import annotations
 
@@ -26,8 +25,8 @@ import numpy as np
 from scipy import stats
 
 from analysis.cosine_dynamics import FRESH, schedule_of
-from analysis.io import LABEL_HELP, OUT_HELP, Drift, InputError, cli, display_name, eval_dirs, evaluate_cmd, \
-    load_drift, load_json, out_dir, write_csv
+from analysis.io import LABEL_HELP, OUT_HELP, Drift, InputError, announce, cli, display_name, eval_dirs, \
+    evaluate_cmd, load_drift, load_json, out_dir, write_csv
 from analysis.paired import holm
 from unifs.atomic import atomic_write_text
 
@@ -58,6 +57,10 @@ class Contrast:
         above, n = int((c > 0).sum()), int((c != 0).sum())
         return above, int(c.size), float(stats.binomtest(above, n).pvalue) if n else 1.0
 
+    def summary(self) -> tuple[np.ndarray, float, int, int, float]:
+        """Median over episodes of each layer's mean, median contrast, then `sign_test`'s three values."""
+        return (np.nanmedian(self.means, axis=0), float(np.nanmedian(self.contrast)), *self.sign_test())
+
 
 def layer_span(layers: list[str], shallow: str | None, deep: str | None, where: Path) -> list[int]:
     """Depth indices from the shallow to the deep layer; default the first and last llm.<n> layer."""
@@ -84,10 +87,10 @@ def episode_means(d: Drift, span: list[int]) -> np.ndarray:
     return out
 
 
-def episode_seeds(eval_dir: Path, episodes: int) -> list[int]:
+def episode_seeds(eval_dir: Path, meta: dict, episodes: int) -> list[int]:
     """The episode seeds of drift.npz's rows, from eval.json's per_episode (written in the same order)."""
     path = eval_dir / "eval.json"
-    rows = load_json(path, evaluate_cmd(eval_dir)).get("per_episode")
+    rows = meta.get("per_episode")
     if not isinstance(rows, list) or len(rows) != episodes or not all("seed" in r for r in rows):
         raise InputError(f"{path}: per_episode does not hold the seeds of drift.npz's {episodes} episodes; "
                          f"rewrite both with {evaluate_cmd(eval_dir)}")
@@ -106,7 +109,7 @@ def load_contrast(eval_dir: Path, shallow: str | None, deep: str | None) -> Cont
     run = eval_dir.parent.parent.name if eval_dir.parent.name == "eval" else ""
     name = display_name(eval_dir, meta) + (f", {run}" if run else "")  # a run per training seed: the hash tells them apart
     return Contrast(name, eval_dir, [d.layers[i] for i in span],
-                    episode_means(d, span), episode_seeds(eval_dir, d.drift.shape[0]))
+                    episode_means(d, span), episode_seeds(eval_dir, meta, d.drift.shape[0]))
 
 
 def paired(a: Contrast, ref: Contrast) -> tuple[int, float, float]:
@@ -152,9 +155,8 @@ def across_trainings(inputs: list[Contrast], refs: list[Contrast]) -> AcrossTrai
 
 
 def summary_row(c: Contrast) -> list[object]:
-    above, n, p = c.sign_test()
-    return [c.name, str(c.path), n, *(f"{m:.6g}" for m in np.nanmedian(c.means, axis=0)),
-            f"{np.nanmedian(c.contrast):.6g}", above, f"{p:.6g}"]
+    medians, contrast, above, n, p = c.summary()
+    return [c.name, str(c.path), n, *(f"{m:.6g}" for m in medians), f"{contrast:.6g}", above, f"{p:.6g}"]
 
 
 def markdown(contrasts: list[Contrast], comparisons: list[tuple[Contrast, Contrast, tuple[int, float, float], float]],
@@ -163,10 +165,9 @@ def markdown(contrasts: list[Contrast], comparisons: list[tuple[Contrast, Contra
     lines = ["| evaluation | episodes | " + " | ".join(layers) + " | depth contrast, median | episodes with "
              "contrast > 0 | sign test p |", "|---" * (len(layers) + 5) + "|"]
     for c in contrasts:
-        above, n, p = c.sign_test()
-        medians = np.nanmedian(c.means, axis=0)
+        medians, contrast, above, n, p = c.summary()
         lines.append(f"| {c.name} | {n} | " + " | ".join(f"{m:.3g}" for m in medians)
-                     + f" | {np.nanmedian(c.contrast):+.2f} | {above} / {n} | {p:.2g} |")
+                     + f" | {contrast:+.2f} | {above} / {n} | {p:.2g} |")
     if comparisons:
         lines += ["", "| evaluation | against | paired episodes | median difference of contrasts | Wilcoxon p | Holm p |",
                   "|---|---|---|---|---|---|"]
@@ -223,8 +224,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     md = out / "depth_contrast.md"
     atomic_write_text(md, markdown(unique, comparisons, across_trainings(inputs, refs)))
     print(md.read_text(), end="")
-    for path in written + [md]:
-        print(f"wrote {path}")
+    announce(written + [md])
     return 0
 
 
