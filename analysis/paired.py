@@ -51,9 +51,9 @@ def mcnemar_p(only_a: int, only_b: int) -> float:
     return min(1.0, 2 * tail)
 
 
-def successes_by_seed(r: Result) -> dict[int, bool]:
-    """Episode seed -> success, from the row's eval.json."""
-    path = Path(r.eval_dir) / "eval.json"
+def successes_by_seed(eval_dir: str | Path) -> dict[int, bool]:
+    """Episode seed -> success, from the evaluation's eval.json."""
+    path = Path(eval_dir) / "eval.json"
     episodes = load_json(path, evaluate_cmd(path.parent)).get("per_episode")
     if not isinstance(episodes, list) or not all("seed" in e and "success" in e for e in episodes):
         raise InputError(f"{path} has no per_episode list of seed and success; rewrite it with {evaluate_cmd(path.parent)}")
@@ -61,7 +61,7 @@ def successes_by_seed(r: Result) -> dict[int, bool]:
 
 
 def pair(r: Result, ref: Result, names: dict[int, str]) -> Pair:
-    mine, theirs = successes_by_seed(r), successes_by_seed(ref)
+    mine, theirs = successes_by_seed(r.eval_dir), successes_by_seed(ref.eval_dir)
     if mine.keys() != theirs.keys():
         raise InputError(f"rows {r.row!r} and {ref.row!r} ({r.task}, seed {r.train_seed}) were evaluated on "
                          f"different episode seeds ({len(mine)} and {len(theirs)} episodes), so they are not paired; "
