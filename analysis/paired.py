@@ -51,13 +51,18 @@ def mcnemar_p(only_a: int, only_b: int) -> float:
     return min(1.0, 2 * tail)
 
 
-def successes_by_seed(eval_dir: str | Path) -> dict[int, bool]:
-    """Episode seed -> success, from the evaluation's eval.json."""
+def successes_by_seed(eval_dir: str | Path, meta: dict | None = None) -> dict[int, bool]:
+    """Episode seed -> success, from the evaluation's eval.json (`meta`: that file, where already read)."""
     path = Path(eval_dir) / "eval.json"
-    episodes = load_json(path, evaluate_cmd(path.parent)).get("per_episode")
+    episodes = (meta if meta is not None else load_json(path, evaluate_cmd(path.parent))).get("per_episode")
     if not isinstance(episodes, list) or not all("seed" in e and "success" in e for e in episodes):
         raise InputError(f"{path} has no per_episode list of seed and success; rewrite it with {evaluate_cmd(path.parent)}")
     return {int(e["seed"]): bool(e["success"]) for e in episodes}
+
+
+def discordant(a: dict[int, bool], b: dict[int, bool]) -> tuple[int, int]:
+    """Episodes only `a` solved and only `b` solved, over the episode seeds both share (the callers check they match)."""
+    return sum(a[s] and not b[s] for s in a), sum(b[s] and not a[s] for s in a)
 
 
 def pair(r: Result, ref: Result, names: dict[int, str]) -> Pair:
@@ -66,8 +71,7 @@ def pair(r: Result, ref: Result, names: dict[int, str]) -> Pair:
         raise InputError(f"rows {r.row!r} and {ref.row!r} ({r.task}, seed {r.train_seed}) were evaluated on "
                          f"different episode seeds ({len(mine)} and {len(theirs)} episodes), so they are not paired; "
                          "evaluate both with the same eval.episodes and eval.seed")
-    only_row = sum(mine[s] and not theirs[s] for s in mine)
-    only_ref = sum(theirs[s] and not mine[s] for s in mine)
+    only_row, only_ref = discordant(mine, theirs)
     return Pair(r.task, r.train_seed, names[id(r)], names[id(ref)], len(mine), sum(mine.values()), sum(theirs.values()),
                 only_row, only_ref, mcnemar_p(only_row, only_ref))
 

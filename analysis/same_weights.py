@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Sequence
 
 from analysis.io import OUT_HELP, InputError, announce, cli, evaluate_cmd, load_json, out_dir, write_csv
-from analysis.paired import holm, mcnemar_p, successes_by_seed
+from analysis.paired import discordant, holm, mcnemar_p, successes_by_seed
 from unifs.atomic import atomic_write_text
 
 CSV_HEADER = ["row", "run", "training_hash", "a", "b", "schedule_a", "schedule_b", "episodes",
@@ -74,13 +74,13 @@ def same_training(run: Path, a: tuple[str, dict], b: tuple[str, dict]) -> None:
 def run_pair(row: str, run: Path, label_a: str, label_b: str) -> RunPair:
     (dir_a, meta_a), (dir_b, meta_b) = evaluation(run, label_a), evaluation(run, label_b)
     same_training(run, (label_a, meta_a), (label_b, meta_b))
-    a, b = successes_by_seed(dir_a), successes_by_seed(dir_b)
+    a, b = successes_by_seed(dir_a, meta_a), successes_by_seed(dir_b, meta_b)
     if a.keys() != b.keys():
         raise InputError(f"{run}: eval/{label_a}/ and eval/{label_b}/ were run on different episode seeds "
                          f"({len(a)} and {len(b)} episodes), so they are not paired; evaluate both with the same "
                          "eval.episodes and eval.seed")
     return RunPair(row, run, str(meta_a.get("training_hash")), schedule_name(meta_a), schedule_name(meta_b), len(a),
-                   sum(a.values()), sum(b.values()), sum(a[s] and not b[s] for s in a), sum(b[s] and not a[s] for s in a))
+                   sum(a.values()), sum(b.values()), *discordant(a, b))
 
 
 def schedule_name(meta: dict) -> str:
