@@ -558,6 +558,8 @@ def test_grasp_head_adds_its_weighted_l1_and_its_gradient_reaches_the_instructio
     torch.testing.assert_close(levels["grasp"], by_hand)
     action = torch.stack([levels[k] for k in levels if k.startswith("level_")]).mean()
     torch.testing.assert_close(loss, action + 0.5 * by_hand)
+    boosted, _ = policy.loss(obs, target, grasp=grasp, grasp_boost=3.0)  # train.grasp_aux_boost
+    torch.testing.assert_close(boosted, action + 1.5 * by_hand)
     policy.zero_grad()
     levels["grasp"].backward()
     assert all(m.weight.grad.abs().sum() > 0 for m in policy.film.maps.values())
@@ -575,9 +577,18 @@ def test_grasp_head_adds_its_weighted_l1_and_its_gradient_reaches_the_instructio
     assert "grasp" not in levels0 and torch.equal(loss0, plain.loss(obs, target)[0])
 
 
-@pytest.mark.parametrize("key", ["grasp_aux_weight", "grasp_aux_frames"])
+@pytest.mark.parametrize("key", ["grasp_aux_weight", "grasp_aux_frames", "grasp_aux_boost", "grasp_aux_boost_steps"])
 def test_grasp_knobs_must_not_be_negative(key):
     spec = micro_spec()
     setattr(spec.train, key, -1)
     with pytest.raises(SpecError, match=f"train.{key}=-1"):
+        spec.validate()
+
+
+@pytest.mark.parametrize("knobs", [{"grasp_aux_boost": 4.0}, {"grasp_aux_boost": 4.0, "grasp_aux_boost_steps": 100}])
+def test_a_grasp_boost_without_its_steps_or_its_loss_is_refused(knobs):
+    spec = micro_spec()
+    for key, value in knobs.items():
+        setattr(spec.train, key, value)
+    with pytest.raises(SpecError, match="train.grasp_aux_boost=4.0 boosts nothing"):
         spec.validate()

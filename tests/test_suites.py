@@ -239,6 +239,27 @@ def test_a_grasp_head_trains_on_the_suites_demos_and_the_check_reports_it(folder
     assert "grasp head: spread over instructions" in capsys.readouterr().out
 
 
+def test_a_grasp_boost_trains_its_first_steps_at_the_boosted_weight(folder, tmp_path):
+    """train.grasp_aux_boost=4 for 2 steps at weight 0.5: those steps are a weight-2.0 training's, bit for bit
+    (0.5 x 4 is 2.0 exactly); the steps after them are another training's; boosted for all steps it is that
+    training."""
+    def trained(name: str, *extra: str):
+        spec = spec_for(folder, "train.steps=4", "train.ema_decay=0", "train.checkpoint_every=100",
+                        "train.grasp_aux_frames=4", f"run.dir={tmp_path / name}", *extra)
+        run_dir = claim_run_dir(spec)
+        loop.train(spec, run_dir)
+        losses = [line.split(",")[1] for line in (run_dir / "train_log.csv").read_text().splitlines()[1:]]
+        return losses, torch.load(run_dir / "checkpoint.pt", weights_only=False)["model"]
+
+    heavy, heavy_weights = trained("heavy", "train.grasp_aux_weight=2.0")
+    boosted, _ = trained("boosted", "train.grasp_aux_weight=0.5", "train.grasp_aux_boost=4",
+                         "train.grasp_aux_boost_steps=2")
+    always, always_weights = trained("always", "train.grasp_aux_weight=0.5", "train.grasp_aux_boost=4",
+                                     "train.grasp_aux_boost_steps=4")
+    assert len(heavy) == 4 and boosted[:2] == heavy[:2] and boosted[2:] != heavy[2:]
+    assert always == heavy and all(torch.equal(always_weights[k], v) for k, v in heavy_weights.items())
+
+
 def test_the_grasp_check_scales_by_the_demos_the_run_trained_on(folder, tmp_path):
     """With data.num_demos, a file's later demos are not trained on, so they must not move the grasp points'
     centre and scale by which the check measures the head's gaps: here each file gets a second demo whose

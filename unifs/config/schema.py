@@ -74,6 +74,12 @@ class TrainConfig:
         0, "the grasp loss counts at each trajectory's first this many steps only, before the arm's motion shows "
         "where it goes (in one scene, only the instruction tells it there); 0 = at every step", neutral=0,
     )
+    grasp_aux_boost: float = knob(
+        1.0, "the grasp loss's weight is train.grasp_aux_weight times this during the first "
+        "train.grasp_aux_boost_steps optimizer steps, then train.grasp_aux_weight (an early push to bind the "
+        "instruction; beyond the paper); 1 = no boost", neutral=1.0,
+    )
+    grasp_aux_boost_steps: int = knob(0, "optimizer steps that train.grasp_aux_boost lasts; 0 = none", neutral=0)
     seed: int = knob(0, "seed of python, numpy and torch")
     device: str = knob("auto", "auto | cpu | cuda", training=False)
     processes: int = knob(
@@ -242,6 +248,15 @@ class Spec:
         if self.train.grasp_aux_frames < 0:
             raise SpecError(f"train.grasp_aux_frames={self.train.grasp_aux_frames}: must be >= 0 (0 = every step)",
                             "train.grasp_aux_frames")
+        if not self.train.grasp_aux_boost >= 0:
+            raise SpecError(f"train.grasp_aux_boost={self.train.grasp_aux_boost}: must be >= 0 (1 = no boost)",
+                            "train.grasp_aux_boost")
+        if self.train.grasp_aux_boost_steps < 0:
+            raise SpecError(f"train.grasp_aux_boost_steps={self.train.grasp_aux_boost_steps}: must be >= 0 "
+                            "(0 = no boost)", "train.grasp_aux_boost_steps")
+        if self.train.grasp_aux_boost != 1.0 and not (self.train.grasp_aux_boost_steps > 0 and self.train.grasp_aux_weight > 0):
+            raise SpecError(f"train.grasp_aux_boost={self.train.grasp_aux_boost} boosts nothing: it needs "
+                            "train.grasp_aux_boost_steps > 0 and train.grasp_aux_weight > 0", "train.grasp_aux_boost")
         if not self.train.grasp_aux_weight >= 0:
             raise SpecError(f"train.grasp_aux_weight={self.train.grasp_aux_weight}: must be >= 0 (0 = off)",
                             "train.grasp_aux_weight")

@@ -184,11 +184,11 @@ class UniFSPolicy(nn.Module):
 
     def loss(self, obs: Observation, target_chunks: torch.Tensor, intervals: list[int] | None = None,
              sparse: bool = True, phase: int = 0, grasp: torch.Tensor | None = None,
-             grasp_counted: torch.Tensor | None = None) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+             grasp_counted: torch.Tensor | None = None, grasp_boost: float = 1.0) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         """L1 on normalised actions (B, K', T, D); MLS: mean over expert groups (each earlier group
         weighted `mls_weight` against the last), else the last group. With a grasp head, plus
-        `grasp_weight` times the L1 between its prediction and `grasp` (B, 3), each trajectory's point,
-        over the samples `grasp_counted` (B, K') marks (None: all of them; none marked: 0)."""
+        `grasp_weight` times `grasp_boost` times the L1 between its prediction and `grasp` (B, 3), each
+        trajectory's point, over the samples `grasp_counted` (B, K') marks (None: all of them; none marked: 0)."""
         state = self.train_state(obs, intervals, sparse, phase)
         chunks = self.decoded(state, obs.leading_shape)
         levels = {f"level_{i}": F.l1_loss(c, target_chunks) for i, c in enumerate(chunks)}
@@ -200,7 +200,7 @@ class UniFSPolicy(nn.Module):
         error = (self.grasp_prediction(state, obs.leading_shape) - grasp[:, None]).abs().mean(dim=-1)  # (B, K')
         counted = torch.ones_like(error) if grasp_counted is None else grasp_counted.to(error.dtype)
         levels["grasp"] = (error * counted).sum() / counted.sum().clamp(min=1)
-        return loss + self.grasp_weight * levels["grasp"], levels
+        return loss + self.grasp_weight * grasp_boost * levels["grasp"], levels
 
     def action_loss(self, losses: torch.Tensor) -> torch.Tensor:
         """The action loss from each MLS group's L1 (`losses`, the last group's last)."""

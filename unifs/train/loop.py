@@ -36,9 +36,10 @@ class LossOf(nn.Module):
         super().__init__()
         self.policy, self.sparse_ffr = policy, sparse_ffr
 
-    def forward(self, obs, targets, intervals: list[int], phase: int = 0, grasp=None, grasp_counted=None):
+    def forward(self, obs, targets, intervals: list[int], phase: int = 0, grasp=None, grasp_counted=None,
+                grasp_boost: float = 1.0):
         return self.policy.loss(obs, targets, intervals, sparse=self.sparse_ffr, phase=phase, grasp=grasp,
-                                grasp_counted=grasp_counted)
+                                grasp_counted=grasp_counted, grasp_boost=grasp_boost)
 
 
 def ffr_phase(spec: Spec, step: int, intervals: list[int]) -> int:
@@ -47,6 +48,11 @@ def ffr_phase(spec: Spec, step: int, intervals: list[int]) -> int:
     if spec.train.ffr_phase == "zero" or max(intervals) == 1:
         return 0
     return int(np.random.default_rng([spec.train.seed, step]).integers(max(intervals)))
+
+
+def grasp_boost(spec: Spec, step: int) -> float:
+    """The factor on the grasp loss's weight at optimizer step `step` (train.grasp_aux_boost)."""
+    return spec.train.grasp_aux_boost if step < spec.train.grasp_aux_boost_steps else 1.0
 
 
 def build_optimizer(policy: nn.Module, spec: Spec) -> tuple[torch.optim.Optimizer, torch.optim.lr_scheduler.LambdaLR]:
@@ -114,7 +120,8 @@ def train_unlocked(spec: Spec, run_dir: Path, world: World) -> int:
                     raise KeyboardInterrupt("stop asked")
                 t0 = time.perf_counter()
                 intervals = spec.training_intervals(step)
-                loss, levels = train_step(module, opt, sched, data, intervals, ffr_phase(spec, step, intervals), spec, world)
+                loss, levels = train_step(module, opt, sched, data, intervals, ffr_phase(spec, step, intervals),
+                                          grasp_boost(spec, step), spec, world)
                 step += 1
                 if ema:
                     ema.update(policy, step)
@@ -146,11 +153,11 @@ def train_unlocked(spec: Spec, run_dir: Path, world: World) -> int:
     return step
 
 
-def train_step(module, opt, sched, data: "TrainingData", intervals: list[int], phase: int, spec: Spec,
+def train_step(module, opt, sched, data: "TrainingData", intervals: list[int], phase: int, boost: float, spec: Spec,
                world: World) -> tuple[float, dict[str, float]]:
     batch = data.next_batch()
     with torch.autocast("cuda", dtype=torch.bfloat16, enabled=world.device.type == "cuda"):  # fp32 on CPU: faster there
-        loss, levels = module(batch.obs, batch.actions, intervals, phase, batch.grasp, batch.grasp_counted)
+        loss, levels = module(batch.obs, batch.actions, intervals, phase, batch.grasp, batch.grasp_counted, boost)
     # the mean over processes is non-finite wherever one process's loss is: all of them stop together
     # (a process that stopped alone would leave the others waiting in the gradient all-reduce)
     loss_value = mean_across(world, loss.detach()).item()
