@@ -50,7 +50,7 @@ def ffr_phase(spec: Spec, step: int, intervals: list[int]) -> int:
     return int(np.random.default_rng([spec.train.seed, step]).integers(max(intervals)))
 
 
-def grasp_boost(spec: Spec, step: int) -> float:
+def grasp_boost_at(spec: Spec, step: int) -> float:
     """The factor on the grasp loss's weight at optimizer step `step` (train.grasp_aux_boost)."""
     return spec.train.grasp_aux_boost if step < spec.train.grasp_aux_boost_steps else 1.0
 
@@ -121,7 +121,7 @@ def train_unlocked(spec: Spec, run_dir: Path, world: World) -> int:
                 t0 = time.perf_counter()
                 intervals = spec.training_intervals(step)
                 loss, levels = train_step(module, opt, sched, data, intervals, ffr_phase(spec, step, intervals),
-                                          grasp_boost(spec, step), spec, world)
+                                          grasp_boost_at(spec, step), spec, world)
                 step += 1
                 if ema:
                     ema.update(policy, step)
