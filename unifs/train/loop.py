@@ -153,11 +153,11 @@ def train_unlocked(spec: Spec, run_dir: Path, world: World) -> int:
     return step
 
 
-def train_step(module, opt, sched, data: "TrainingData", intervals: list[int], phase: int, boost: float, spec: Spec,
-               world: World) -> tuple[float, dict[str, float]]:
+def train_step(module, opt, sched, data: "TrainingData", intervals: list[int], phase: int, grasp_boost: float,
+               spec: Spec, world: World) -> tuple[float, dict[str, float]]:
     batch = data.next_batch()
     with torch.autocast("cuda", dtype=torch.bfloat16, enabled=world.device.type == "cuda"):  # fp32 on CPU: faster there
-        loss, levels = module(batch.obs, batch.actions, intervals, phase, batch.grasp, batch.grasp_counted, boost)
+        loss, levels = module(batch.obs, batch.actions, intervals, phase, batch.grasp, batch.grasp_counted, grasp_boost)
     # the mean over processes is non-finite wherever one process's loss is: all of them stop together
     # (a process that stopped alone would leave the others waiting in the gradient all-reduce)
     loss_value = mean_across(world, loss.detach()).item()
