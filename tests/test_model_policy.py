@@ -592,3 +592,11 @@ def test_a_grasp_boost_without_its_steps_or_its_loss_is_refused(knobs):
         setattr(spec.train, key, value)
     with pytest.raises(SpecError, match="train.grasp_aux_boost=4.0 boosts nothing"):
         spec.validate()
+
+
+def test_boost_steps_without_a_boost_are_refused():
+    """A boost of 1 for N steps trains as no boost does; accepting it would give one training two hashes."""
+    spec = micro_spec()
+    spec.train.grasp_aux_boost_steps = 100
+    with pytest.raises(SpecError, match="train.grasp_aux_boost_steps=100 with train.grasp_aux_boost=1 boosts nothing"):
+        spec.validate()

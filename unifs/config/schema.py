@@ -257,6 +257,10 @@ class Spec:
         if self.train.grasp_aux_boost != 1.0 and not (self.train.grasp_aux_boost_steps > 0 and self.train.grasp_aux_weight > 0):
             raise SpecError(f"train.grasp_aux_boost={self.train.grasp_aux_boost} boosts nothing: it needs "
                             "train.grasp_aux_boost_steps > 0 and train.grasp_aux_weight > 0", "train.grasp_aux_boost")
+        if self.train.grasp_aux_boost == 1.0 and self.train.grasp_aux_boost_steps > 0:
+            raise SpecError(f"train.grasp_aux_boost_steps={self.train.grasp_aux_boost_steps} with train.grasp_aux_boost=1 "
+                            "boosts nothing and would only change the training hash: set a boost other than 1, or "
+                            "steps 0", "train.grasp_aux_boost_steps")
         if not self.train.grasp_aux_weight >= 0:
             raise SpecError(f"train.grasp_aux_weight={self.train.grasp_aux_weight}: must be >= 0 (0 = off)",
                             "train.grasp_aux_weight")
