@@ -163,7 +163,7 @@ def test_phase_summary_counts_the_memory_decision_among_episodes_that_made_one()
                                  milestones={"first_placed": placed, "first_placed_step": 5 if placed else None, "second_pick": pick})
 
     episodes = [ep(0, True, "correct", True), ep(1, True, "wrong", False), ep(2, True, "correct", False), ep(3, False, None, False)]
-    phases = eval_report(episodes, {"task": "swap"}, ["swap"])["phases"]
+    phases = eval_report(episodes, {"task": "swap"}, ["swap"], phases="swap")["phases"]
     assert phases["first_placed"] == {"rate": 0.75, "se": (0.75 * 0.25 / 4) ** 0.5, "hits": 3, "n": 4}
     assert phases["memory_decision"]["hits"] == 2 and phases["memory_decision"]["n"] == 3
     assert phases["success"]["hits"] == 1
@@ -180,11 +180,25 @@ def test_stack_phases_count_stacks_among_the_episodes_that_lifted():
                                              "lifted_step": 40 if lifted else None})
 
     episodes = [ep(0, True, True), ep(1, True, False), ep(2, False, False), ep(3, False, False), ep(4, True, True)]
-    phases = eval_report(episodes, {"task": "stack"}, ["stack"])["phases"]
+    phases = eval_report(episodes, {"task": "stack"}, ["stack"], phases="stack")["phases"]
     assert (phases["reached"]["hits"], phases["grasped"]["hits"]) == (4, 4)
     assert phases["lifted"]["hits"] == 3 and phases["lifted"]["n"] == 5
     assert phases["stacked_after_lift"] == {"rate": 2 / 3, "se": (2 / 3 / 3 / 3) ** 0.5, "hits": 2, "n": 3}
     assert phases["success"]["hits"] == 2 and phases["success"]["n"] == 5
+
+
+def test_each_task_with_phases_names_a_tracker_and_a_summary_and_the_protocol_carries_it():
+    """TaskInfo.phases alone decides which tracker the env runs and which phases eval.json reports:
+    a task's milestone keys never do."""
+    from unifs.config.task_schema import TaskConfig
+    from unifs.envs.protocol import protocol_of
+    from unifs.envs.task_env import PROGRESS
+    from unifs.envs.tasks import TASKS
+    from unifs.evaluate.outputs import PHASES
+
+    named = {info.phases for info in TASKS.values() if info.phases}
+    assert named == set(PROGRESS) == set(PHASES) == {"swap", "stack"}
+    assert [protocol_of(TaskConfig(name=n)).phases for n in ("swap", "stack", "lift", "lift_colors")] == ["swap", "stack", "", ""]
 
 
 def test_multi_task_report_gives_each_task_its_rate_and_their_mean():

@@ -39,6 +39,7 @@ class Protocol:
     horizon: int  # task.horizon: env steps of an episode unless eval.max_steps is set
     libero: bool = False
     shared_scenes: bool = False
+    phases: str = ""  # TaskInfo.phases: which phases eval.json reports ("" = none)
 
     @property
     def wait_steps(self) -> int:
@@ -101,4 +102,5 @@ class Protocol:
 
 def protocol_of(cfg: TaskConfig) -> Protocol:
     info = task_info(cfg.name)
-    return Protocol(cfg.name, suite_tasks(cfg.name), cfg.horizon, libero=info.libero, shared_scenes=info.shared_scenes)
+    return Protocol(cfg.name, suite_tasks(cfg.name), cfg.horizon, libero=info.libero, shared_scenes=info.shared_scenes,
+                    phases=info.phases)

@@ -14,7 +14,6 @@ import logging
 import mujoco
 import numpy as np
 import robosuite
-from robosuite.environments.manipulation.stack import Stack
 from robosuite.utils.transform_utils import quat2axisangle
 
 from unifs.config.task_schema import TaskConfig
@@ -29,13 +28,12 @@ logging.getLogger("robosuite_logs").setLevel(logging.WARNING)
 MAX_SIZE = 480
 
 
-def progress_of(raw) -> SwapProgress | StackProgress | None:
-    """The tracker of the phases of a new episode of `raw`, for a task that has phases."""
-    if isinstance(raw, swap.SwapCubes):
-        return SwapProgress(raw)
-    if isinstance(raw, Stack):
-        return StackProgress(raw)
-    return None
+PROGRESS = {"swap": SwapProgress, "stack": StackProgress}  # TaskInfo.phases -> its tracker
+
+
+def progress_of(raw, phases: str) -> SwapProgress | StackProgress | None:
+    """The tracker of the phases of a new episode of `raw`, for a task that has phases (TaskInfo.phases)."""
+    return PROGRESS[phases](raw) if phases else None
 
 
 class TaskEnv:
@@ -113,7 +111,7 @@ class TaskEnv:
         self.reseed(seed)
         self._obs = self.raw.reset()
         self.t = 0
-        self.progress = progress_of(self.raw)
+        self.progress = progress_of(self.raw, self.info.phases)
         self.set_render_quality()
         return self.observe() if render else self.state()
 

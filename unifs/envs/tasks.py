@@ -30,6 +30,7 @@ class TaskInfo:
     tasks: tuple[SuiteTask, ...] = ()  # a suite's tasks in order; () = a single task
     libero: bool = False  # a LIBERO suite: LIBERO's envs (one per process) and demo files
     shared_scenes: bool = False  # a suite whose episodes start from one scene distribution whatever the task
+    phases: str = ""  # the tracker of its phases for eval.json: "swap", "stack" (unifs.envs.*_progress); "" = none
 
     @property
     def suite(self) -> bool:
@@ -40,9 +41,9 @@ COLORS = ("red", "green", "blue")
 
 TASKS: dict[str, TaskInfo] = {
     "lift": TaskInfo("Lift", "lift the red cube", "LiftExpert"),
-    "stack": TaskInfo("Stack", "stack the red cube on the green cube", "StackExpert"),
+    "stack": TaskInfo("Stack", "stack the red cube on the green cube", "StackExpert", phases="stack"),
     "swap": TaskInfo("SwapCubes", "swap the red cube and the green cube between the two zones", "SwapExpert",
-                     memory=True),
+                     memory=True, phases="swap"),
     "lift_colors": TaskInfo("ThreeCubes", "", "LiftColorExpert", shared_scenes=True,
                             tasks=tuple(SuiteTask(f"lift_{c}", f"lift the {c} cube") for c in COLORS)),
     **{name: TaskInfo("LIBERO", "", "", libero=True, tasks=tuple(SuiteTask(n, lang) for n, lang in tasks))

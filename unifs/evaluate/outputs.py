@@ -145,39 +145,41 @@ def share(hits: int, n: int) -> dict:
     return {"rate": p, "se": (p * (1 - p) / n) ** 0.5 if n else 0.0, "hits": hits, "n": n}
 
 
-def phase_summary(episodes: list[ClosedLoopEpisode]) -> dict | None:
-    """eval.json's `phases`, for a task whose env tracks them (Swap, Stack); None for other tasks."""
-    tracked = [ep for ep in episodes if ep.milestones]
-    if not tracked:
-        return None
-    phases = swap_phases(tracked) if "first_placed" in tracked[0].milestones else stack_phases(tracked)
-    return {**phases, "success": share(sum(bool(ep.success) for ep in tracked), len(tracked))}
-
-
-def swap_phases(tracked: list[ClosedLoopEpisode]) -> dict:
+def swap_phases(episodes: list[ClosedLoopEpisode]) -> dict:
     """Swap's phases (unifs.envs.swap_progress): (a) first cube placed, over all episodes; (b) the memory
     decision, the share of correct second picks among the episodes that made one (chance 50 %)."""
-    picks = [ep.milestones["second_pick"] for ep in tracked if ep.milestones.get("second_pick")]
+    picks = [ep.milestones["second_pick"] for ep in episodes if ep.milestones.get("second_pick")]
     return {
-        "first_placed": share(sum(bool(ep.milestones["first_placed"]) for ep in tracked), len(tracked)),
+        "first_placed": share(sum(bool(ep.milestones["first_placed"]) for ep in episodes), len(episodes)),
         "memory_decision": share(picks.count("correct"), len(picks)),
     }
 
 
-def stack_phases(tracked: list[ClosedLoopEpisode]) -> dict:
+def stack_phases(episodes: list[ClosedLoopEpisode]) -> dict:
     """Stack's phases (unifs.envs.stack_progress): the red cube reached, grasped and lifted, over all
     episodes; stacked, among the episodes that lifted it."""
-    n = len(tracked)
-    lifted = [ep for ep in tracked if ep.milestones["lifted"]]
+    n = len(episodes)
+    lifted = [ep for ep in episodes if ep.milestones["lifted"]]
     return {
-        "reached": share(sum(bool(ep.milestones["reached"]) for ep in tracked), n),
-        "grasped": share(sum(bool(ep.milestones["grasped"]) for ep in tracked), n),
+        "reached": share(sum(bool(ep.milestones["reached"]) for ep in episodes), n),
+        "grasped": share(sum(bool(ep.milestones["grasped"]) for ep in episodes), n),
         "lifted": share(len(lifted), n),
         "stacked_after_lift": share(sum(bool(ep.success) for ep in lifted), len(lifted)),
     }
 
 
-def eval_report(episodes: list[ClosedLoopEpisode], meta: dict, tasks: list[str], shared_scenes: bool = False) -> dict:
+PHASES = {"swap": swap_phases, "stack": stack_phases}  # TaskInfo.phases -> its summary
+
+
+def phase_summary(episodes: list[ClosedLoopEpisode], phases: str) -> dict | None:
+    """eval.json's `phases` for a task that tracks them (TaskInfo.phases: Swap, Stack); None for others."""
+    if not phases:
+        return None
+    return {**PHASES[phases](episodes), "success": share(sum(bool(ep.success) for ep in episodes), len(episodes))}
+
+
+def eval_report(episodes: list[ClosedLoopEpisode], meta: dict, tasks: list[str], shared_scenes: bool = False,
+                phases: str = "") -> dict:
     """eval.json: `meta`, then success over episodes and per task (± SE, n), their mean, the episodes,
     the latency and (Swap, Stack) the phases."""
     steps = [s for ep in episodes for s in ep.steps]
@@ -195,7 +197,7 @@ def eval_report(episodes: list[ClosedLoopEpisode], meta: dict, tasks: list[str],
         "per_episode": [episode_row(ep, len(tasks) > 1, tasks, shared_scenes) for ep in episodes],
         "per_task": per,
         "latency_ms": latency_summary(steps),
-        **({"phases": phases} if (phases := phase_summary(episodes)) else {}),
+        **({"phases": summary} if (summary := phase_summary(episodes, phases)) else {}),
     }
 
 

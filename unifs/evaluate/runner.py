@@ -168,5 +168,5 @@ def evaluate(spec: Spec, run_dir: Path) -> Path:
         (out / "videos").mkdir(exist_ok=True)
         write_video(out / "videos" / f"episode_{ep.index:03d}_{'success' if ep.success else 'failure'}.mp4", ep)
     tasks = [t.name for t in protocol.tasks]
-    write_eval_json(out / "eval.json", eval_report(episodes, meta, tasks, protocol.shared_scenes))
+    write_eval_json(out / "eval.json", eval_report(episodes, meta, tasks, protocol.shared_scenes, protocol.phases))
     return out
